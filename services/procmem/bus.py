@@ -1,0 +1,339 @@
+"""The Zenoh shell: explicit session config, declared publishers and subscribers, clean shutdown.
+
+Default topology: one router (``procmem run router``) listening on ``tcp/127.0.0.1:7447``, every
+service a client of it, multicast scouting off. ``--connect``/``--listen``/``--config`` change it.
+``serve`` runs a ``Service``: one inbox merges its subscriptions in arrival order, bad payloads
+are logged once per kind and counted, and the service keeps serving.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import contextlib
+import json
+import logging
+import signal
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import zenoh
+
+from procmem import codec, keys
+from procmem.errors import ProcmemError, SchemaError, TransportError
+from procmem.keys import QosMode, Topic
+from procmem.service import Service
+
+log = logging.getLogger(__name__)
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+LIVE_RING = 2
+"""Frames a live-mode subscriber keeps: the newest wins."""
+
+
+@dataclass(frozen=True, slots=True)
+class BusConfig:
+    """How to reach the bus: Zenoh mode and endpoints, namespace, QoS mode."""
+
+    mode: str = "client"
+    connect: tuple[str, ...] = (DEFAULT_ENDPOINT,)
+    listen: tuple[str, ...] = ()
+    config_file: str | None = None
+    namespace: str = keys.DEFAULT_NAMESPACE
+    qos: QosMode = "deterministic"
+    connect_timeout_ms: int = 10_000
+
+
+def add_bus_args(parser: argparse.ArgumentParser) -> None:
+    """The transport flags every procmem program shares (as zenoh-python's examples do)."""
+    g = parser.add_argument_group("bus")
+    g.add_argument(
+        "--mode", choices=("client", "peer", "router"), default="client", help="Zenoh session mode"
+    )
+    g.add_argument(
+        "-e",
+        "--connect",
+        action="append",
+        metavar="ENDPOINT",
+        help=f"endpoint to connect to (default {DEFAULT_ENDPOINT})",
+    )
+    g.add_argument("-l", "--listen", action="append", metavar="ENDPOINT", help="endpoint to listen on")
+    g.add_argument("-c", "--zenoh-config", metavar="FILE", help="a Zenoh JSON5 config file, applied first")
+    g.add_argument("--namespace", "-n", help="key namespace (default $PROCMEM_NAMESPACE or 'default')")
+    g.add_argument(
+        "--qos",
+        choices=("live", "deterministic"),
+        default=None,
+        help="live: camera frames latest-only; deterministic (default): lossless everywhere",
+    )
+
+
+def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
+    """Resolve the shared flags (flag, then environment, then default)."""
+    import os
+
+    qos = args.qos or os.environ.get("PROCMEM_QOS") or "deterministic"
+    if qos not in ("live", "deterministic"):
+        raise ProcmemError(f"invalid PROCMEM_QOS {qos!r}: use live or deterministic")
+    connect = tuple(args.connect or os.environ.get("PROCMEM_CONNECT", DEFAULT_ENDPOINT).split(","))
+    return BusConfig(
+        mode=args.mode,
+        connect=connect,
+        listen=tuple(args.listen or ()),
+        config_file=args.zenoh_config,
+        namespace=keys.resolve_namespace(args.namespace),
+        qos=qos,  # type: ignore[arg-type]
+    )
+
+
+def zenoh_config(cfg: BusConfig) -> zenoh.Config:
+    """An explicit Zenoh config: only the paths procmem sets, on top of an optional file."""
+    conf = zenoh.Config.from_file(cfg.config_file) if cfg.config_file else zenoh.Config()
+    conf.insert_json5("mode", json.dumps(cfg.mode))
+    if cfg.mode != "router" and cfg.connect:
+        conf.insert_json5("connect/endpoints", json.dumps(list(cfg.connect)))
+        conf.insert_json5("connect/timeout_ms", json.dumps(cfg.connect_timeout_ms))
+        conf.insert_json5("connect/exit_on_failure", "true")
+    if cfg.listen or cfg.mode == "router":
+        conf.insert_json5("listen/endpoints", json.dumps(list(cfg.listen or cfg.connect)))
+        conf.insert_json5("listen/exit_on_failure", "true")
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("scouting/gossip/enabled", "false")
+    return conf
+
+
+def open_session(cfg: BusConfig) -> zenoh.Session:
+    """Open a session or raise TransportError with one readable line."""
+    zenoh.init_log_from_env_or("error")
+    try:
+        return zenoh.open(zenoh_config(cfg))
+    except zenoh.ZError as exc:
+        where = ", ".join(cfg.listen or cfg.connect)
+        verb = "listen on" if cfg.mode == "router" else "connect to"
+        raise TransportError(f"cannot {verb} {where}: {str(exc).splitlines()[0]}") from None
+
+
+class Rejections:
+    """Counts rejected payloads per kind and logs the first of each kind."""
+
+    def __init__(self, service: str) -> None:
+        self.service = service
+        self.counts: collections.Counter[str] = collections.Counter()
+
+    def add(self, key: str, error: ProcmemError) -> None:
+        kind = error.kind if isinstance(error, SchemaError) else type(error).__name__
+        self.counts[kind] += 1
+        if self.counts[kind] == 1:
+            log.warning(
+                "%s: rejected a message on %s (%s): %s; counting further ones", self.service, key, kind, error
+            )
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+
+@dataclass
+class Inbox:
+    """Arrival-ordered queue fed by Zenoh callbacks; ring-limited keys keep only their newest items."""
+
+    ring_keys: frozenset[str] = frozenset()
+    ring: int = LIVE_RING
+    dropped: int = 0
+    _items: collections.deque[tuple[str, bytes, str]] = field(default_factory=collections.deque)
+    _cond: threading.Condition = field(default_factory=threading.Condition)
+
+    def put(self, key: str, payload: bytes, encoding: str) -> None:
+        with self._cond:
+            if key in self.ring_keys:
+                same = [i for i, item in enumerate(self._items) if item[0] == key]
+                while len(same) >= self.ring:
+                    del self._items[same.pop(0)]
+                    same = [i - 1 for i in same]
+                    self.dropped += 1
+            self._items.append((key, payload, encoding))
+            self._cond.notify()
+
+    def get(self, timeout: float) -> tuple[str, bytes, str] | None:
+        with self._cond:
+            if not self._items:
+                self._cond.wait(timeout)
+            return self._items.popleft() if self._items else None
+
+
+class Bus:
+    """One Zenoh session for one procmem program, with declared publishers and subscribers."""
+
+    def __init__(self, cfg: BusConfig, name: str) -> None:
+        self.cfg, self.name = cfg, name
+        self.session: zenoh.Session | None = None
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._declared: list[Any] = []
+
+    def __enter__(self) -> Bus:
+        self.session = open_session(self.cfg)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Undeclare everything in reverse order, then close the session."""
+        for entity in reversed(self._declared):
+            with contextlib.suppress(zenoh.ZError):  # already gone with a dead link
+                entity.undeclare()
+        self._declared.clear()
+        self._publishers.clear()
+        if self.session is not None:
+            self.session.close()
+            self.session = None
+
+    def key(self, suffix: str) -> str:
+        return f"{keys.ROOT}/{self.cfg.namespace}/{suffix}"
+
+    def _session(self) -> zenoh.Session:
+        if self.session is None:
+            raise TransportError("bus is not open")
+        return self.session
+
+    def declare_publisher(self, key: str, qos: keys.QosClass = "lossless") -> zenoh.Publisher:
+        """Declare (once) a publisher with the QoS of its class in this bus's mode."""
+        if key not in self._publishers:
+            live_stream = qos == "stream" and self.cfg.qos == "live"
+            pub = self._session().declare_publisher(
+                key,
+                congestion_control=zenoh.CongestionControl.DROP
+                if live_stream
+                else zenoh.CongestionControl.BLOCK,
+                priority=zenoh.Priority.DATA if qos == "stream" else zenoh.Priority.DATA_HIGH,
+                reliability=zenoh.Reliability.BEST_EFFORT if live_stream else zenoh.Reliability.RELIABLE,
+            )
+            self._publishers[key] = pub
+            self._declared.append(pub)
+        return self._publishers[key]
+
+    def publisher(self, topic: Topic) -> zenoh.Publisher:
+        return self.declare_publisher(topic.key(self.cfg.namespace), topic.qos)
+
+    def put(self, key: str, payload: bytes, encoding: str, qos: keys.QosClass = "lossless") -> None:
+        """Publish raw bytes (replay uses this to republish recordings verbatim)."""
+        self.declare_publisher(key, qos).put(payload, encoding=zenoh.Encoding(encoding))
+
+    def publish(self, topic: Topic, msg: Any) -> None:
+        payload, encoding = codec.encode(msg)
+        self.publisher(topic).put(payload, encoding=zenoh.Encoding(encoding))
+
+    def publish_to(self, key: str, msg: Any) -> None:
+        """Publish a message on a key outside the topic table (acks)."""
+        payload, encoding = codec.encode(msg)
+        self.put(key, payload, encoding)
+
+    def subscribe(self, key_exprs: list[str], inbox: Inbox) -> None:
+        """Subscribe to absolute key expressions, all feeding one inbox in arrival order."""
+
+        def listener(sample: zenoh.Sample) -> None:
+            inbox.put(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
+
+        for expr in key_exprs:
+            self._declared.append(self._session().declare_subscriber(expr, listener))
+
+    def alive(self) -> None:
+        """Hold this program's liveliness token (``procmem/<ns>/alive/<name>``) until close."""
+        token = self._session().liveliness().declare_token(keys.alive_key(self.cfg.namespace, self.name))
+        self._declared.append(token)
+
+    def alive_services(self, timeout_s: float = 2.0) -> set[str]:
+        """Names of the procmem programs whose liveliness tokens are visible now."""
+        replies = self._session().liveliness().get(keys.alive_key(self.cfg.namespace, "*"), timeout=timeout_s)
+        return {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None}
+
+
+def stop_on_signals() -> threading.Event:
+    """An event set by SIGINT or SIGTERM, so loops end cleanly instead of by traceback."""
+    stop = threading.Event()
+
+    def handler(signum: int, frame: object) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return stop
+
+
+def serve(service: Service, cfg: BusConfig, stop: threading.Event) -> Rejections:
+    """Run ``service`` on the bus until ``stop`` is set; returns the rejection counts."""
+    rejections = Rejections(service.name)
+    with Bus(cfg, service.name) as bus:
+        for topic in service.outputs:
+            bus.publisher(topic)
+        ack_key = keys.ack_key(cfg.namespace, service.name)
+        bus.declare_publisher(ack_key)
+        prefix = bus.key("")
+        ring = frozenset(t.key(cfg.namespace) for t in keys.TOPICS if t.qos == "stream" and cfg.qos == "live")
+        inbox = Inbox(ring_keys=ring)
+        bus.subscribe([bus.key(s) for s in service.inputs], inbox)
+        bus.alive()
+        log.info(
+            "%s: ready on %s (namespace %s, %s)", service.name, ", ".join(cfg.connect), cfg.namespace, cfg.qos
+        )
+        handled = 0
+        while not stop.is_set():
+            item = inbox.get(timeout=0.1)
+            if item is None:
+                continue
+            key, payload, encoding = item
+            suffix = key[len(prefix) :]
+            try:
+                msg = codec.decode(payload, encoding)
+                outputs = service.handle(suffix, msg)
+            except ProcmemError as exc:
+                rejections.add(key, exc)
+                continue
+            for topic, out in outputs:
+                bus.publish(topic, out)
+            ack = service.ack(suffix, msg)
+            if ack is not None:
+                bus.publish_to(ack_key, ack)
+            handled += 1
+        service.close()
+        log.info(
+            "%s: stopped after %d messages; rejected %d %s; dropped %d stale frames",
+            service.name,
+            handled,
+            rejections.total,
+            dict(rejections.counts),
+            inbox.dropped,
+        )
+    return rejections
+
+
+def wait_for(predicate: Any, timeout_s: float, interval_s: float = 0.02) -> bool:
+    """Poll ``predicate`` until true or timeout (for start-up checks, never for data flow)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(interval_s)
+    return bool(predicate())
+
+
+def run_service(build: Any, cfg: BusConfig) -> int:
+    """Entry of every service process: one-thread numerics, signals, serve, one-line errors.
+
+    ``build`` is a zero-argument callable returning the Service, called after start-up checks so
+    that a missing model or database is reported before the service claims to be alive.
+    """
+    import cv2
+
+    cv2.setNumThreads(1)
+    stop = stop_on_signals()
+    try:
+        service = build()
+        serve(service, cfg, stop)
+    except ProcmemError as exc:
+        log.error("%s", exc)
+        print(f"procmem: error: {exc}", file=__import__("sys").stderr)
+        return 1
+    return 0

@@ -1,0 +1,63 @@
+"""The ``procmem`` command: one console script, one module per subcommand.
+
+Each module ``procmem/cli/<verb>.py`` exposes ``register(subparsers)``, which adds its parser and
+sets ``func`` to a callable taking the parsed args and returning an exit code. Modules are
+found by name, so adding a command never edits this file; their top-level imports stay light
+(heavy libraries are imported inside ``func``), which keeps ``procmem --help`` fast.
+"""
+
+from __future__ import annotations
+
+import os
+
+# Several processes share two cores: one BLAS thread each, set before numpy is first imported.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import logging  # noqa: E402
+import pkgutil  # noqa: E402
+import sys  # noqa: E402
+
+from procmem import __version__  # noqa: E402
+from procmem.errors import ProcmemError  # noqa: E402
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full parser, with every subcommand module found in this package."""
+    parser = argparse.ArgumentParser(
+        prog="procmem", description="Robots that learn procedures by watching people (RGB-D, Zenoh, EM-ART)."
+    )
+    parser.add_argument("--version", action="version", version=f"procmem {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
+    parser.add_argument("--log-level", default=os.environ.get("PROCMEM_LOG", "info"), help="logging level")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        if info.name.startswith("_") or "_" in info.name and info.name.split("_")[0] in ("eval", "bench"):
+            continue
+        importlib.import_module(f"{__name__}.{info.name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse, dispatch, and turn procmem's own errors into one line on stderr."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.debug else getattr(logging, str(args.log_level).upper(), logging.INFO),
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+        stream=sys.stderr,
+    )
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except ProcmemError as exc:
+        if args.debug:
+            raise
+        print(f"procmem: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130

@@ -1,0 +1,1 @@
+"""MCAP recording and replay of bus traffic: one channel per key, the verbatim msgpack bytes."""
