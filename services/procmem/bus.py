@@ -239,6 +239,17 @@ class Bus:
         for expr in key_exprs:
             self._declared.append(self._session().declare_subscriber(expr, listener))
 
+    def serve_progress(self, key: str, progress: Progress) -> None:
+        """Answer gets on ``key`` with the last Ack (or a ReplyError before the first one)."""
+        from procmem.messages import ReplyError
+
+        def on_query(query: zenoh.Query) -> None:
+            msg = progress.last if progress.last is not None else ReplyError(error="no message handled yet")
+            payload, encoding = codec.encode(msg)
+            query.reply(key, payload, encoding=zenoh.Encoding(encoding))
+
+        self._declared.append(self._session().declare_queryable(key, on_query))
+
     def alive(self) -> None:
         """Hold this program's liveliness token (``procmem/<ns>/alive/<name>``) until close."""
         token = self._session().liveliness().declare_token(keys.alive_key(self.cfg.namespace, self.name))
@@ -248,6 +259,13 @@ class Bus:
         """Names of the procmem programs whose liveliness tokens are visible now."""
         replies = self._session().liveliness().get(keys.alive_key(self.cfg.namespace, "*"), timeout=timeout_s)
         return {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None}
+
+
+@dataclass
+class Progress:
+    """The last Ack a service published, answered to ``get`` on its ack key (replay's baseline)."""
+
+    last: Any = None
 
 
 def stop_on_signals() -> threading.Event:
@@ -270,6 +288,8 @@ def serve(service: Service, cfg: BusConfig, stop: threading.Event) -> Rejections
             bus.publisher(topic)
         ack_key = keys.ack_key(cfg.namespace, service.name)
         bus.declare_publisher(ack_key)
+        progress = Progress()
+        bus.serve_progress(ack_key, progress)
         prefix = bus.key("")
         ring = frozenset(t.key(cfg.namespace) for t in keys.TOPICS if t.qos == "stream" and cfg.qos == "live")
         inbox = Inbox(ring_keys=ring)
@@ -296,6 +316,7 @@ def serve(service: Service, cfg: BusConfig, stop: threading.Event) -> Rejections
             ack = service.ack(suffix, msg)
             if ack is not None:
                 bus.publish_to(ack_key, ack)
+                progress.last = ack
             handled += 1
         service.close()
         log.info(

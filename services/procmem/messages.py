@@ -18,7 +18,7 @@ IDLE = "idle"
 
 ColorEncoding = Literal["rgb8", "bgr8"]
 HypothesesStatus = Literal["ok", "no_plane", "no_depth", "size_mismatch"]
-DemoCommand = Literal["start", "end"]
+DemoCommand = Literal["start", "end", "reset"]
 RecallMode = Literal["seed", "ordered"]
 
 
@@ -78,15 +78,19 @@ class GroundTruth:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class DemoControl:
-    """A demonstrator's mark: a demonstration of a task starts or ends here."""
+    """A demonstrator's mark: a demonstration starts or ends here, or a new task begins (reset).
+
+    ``start``/``end`` frame a demonstration to learn; ``reset`` clears the recognition cue. A mark
+    with ``frame_seq`` -1 precedes a new stream of frames (seq numbering restarts after it).
+    """
 
     SCHEMA: ClassVar[str] = "DemoControl"
     MAJOR: ClassVar[int] = 1
 
     seq: int = doc("control sequence number", minimum=0)
     stamp_ns: int = doc("time of the mark", minimum=0)
-    command: DemoCommand = doc("start or end of a demonstration")
-    task: str = doc("the task demonstrated (the procedure's name)")
+    command: DemoCommand = doc("start or end of a demonstration, or reset of the recognition cue")
+    task: str = doc("the task demonstrated (the procedure's name); informational on reset")
     frame_seq: int = doc("seq of the last frame before this mark, -1 if none", minimum=-1)
 
 
