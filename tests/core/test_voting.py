@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from procmem.core.voting import vote_sequences
+from procmem.core.voting import ExecutionVoter, Label, Segment, vote_sequences
 from procmem.tasks import TASKS
 
 WATER = list(TASKS["water-flower"])
@@ -69,3 +69,94 @@ def test_bad_input_raises() -> None:
         vote_sequences([])
     with pytest.raises(ValueError):
         vote_sequences([[("watering_pot",)]])
+
+
+def frames(*runs: tuple[Label, int], start: int = 0) -> list[tuple[int, int, Label]]:
+    """Contiguous frames from (label, count) runs; stamps are seq * 1 ms."""
+    out: list[tuple[int, int, Label]] = []
+    for label, n in runs:
+        for _ in range(n):
+            seq = start + len(out)
+            out.append((seq, seq * 1_000_000, label))
+    return out
+
+
+def vote(stream: list[tuple[int, int, Label]], **params: int) -> list[Segment]:
+    voter = ExecutionVoter(**params)
+    out: list[Segment] = []
+    for f in stream:
+        out += voter.push(*f)
+    return out + voter.flush()
+
+
+def test_clean_runs_become_one_execution_each_with_exact_bounds() -> None:
+    stream = frames((None, 5), (POT_GRASP, 10), (POT_MOVE, 12), (None, 6))
+    got = vote(stream, window=5, min_frames=4)
+    assert [s.label for s in got] == [POT_GRASP, POT_MOVE]
+    grasp, move = got
+    assert (grasp.first_seq, grasp.last_seq, grasp.frames, grasp.vote_share) == (5, 14, 10, 1.0)
+    assert (move.first_seq, move.last_seq, move.frames) == (15, 26, 12)
+    assert (move.first_stamp_ns, move.last_stamp_ns) == (15_000_000, 26_000_000)
+
+
+def test_blips_shorter_than_the_minimum_are_absorbed() -> None:
+    # a 3-frame wrong run survives a window of 1 but not min_frames 4: absorbed into the grasp
+    stream = frames((POT_GRASP, 8), (BOTTLE_MOVE, 3), (POT_GRASP, 8), (None, 5))
+    got = vote(stream, window=1, min_frames=4)
+    assert [s.label for s in got] == [POT_GRASP]
+    assert (got[0].first_seq, got[0].last_seq, got[0].frames) == (0, 18, 19)
+    assert got[0].vote_share == pytest.approx(16 / 19)
+    # with min_frames 3 the blip is an execution of its own, splitting the grasp
+    assert [s.label for s in vote(stream, window=1, min_frames=3)] == [POT_GRASP, BOTTLE_MOVE, POT_GRASP]
+
+
+def test_the_window_majority_removes_isolated_flips() -> None:
+    stream = frames((POT_GRASP, 6), (CUP_TILT, 1), (POT_GRASP, 1), (BOTTLE_MOVE, 1), (POT_GRASP, 6))
+    got = vote(stream, window=5, min_frames=2)
+    assert [s.label for s in got] == [POT_GRASP]
+    # without a window, min_frames 2 alone absorbs them too; with neither, every flip is an execution
+    assert [s.label for s in vote(stream, window=1, min_frames=2)] == [POT_GRASP]
+    assert [s.label for s in vote(stream, window=1, min_frames=1)] == [
+        POT_GRASP,
+        CUP_TILT,
+        POT_GRASP,
+        BOTTLE_MOVE,
+        POT_GRASP,
+    ]
+
+
+def test_an_idle_stretch_ends_an_execution_and_short_idle_does_not() -> None:
+    two = frames((POT_GRASP, 8), (None, 6), (POT_GRASP, 8))
+    assert [s.label for s in vote(two, window=3, min_frames=4)] == [POT_GRASP, POT_GRASP]
+    one = frames((POT_GRASP, 8), (None, 2), (POT_GRASP, 8))
+    assert [(s.label, s.frames) for s in vote(one, window=1, min_frames=4)] == [(POT_GRASP, 18)]
+
+
+def test_a_gap_in_seq_numbers_does_not_split_an_execution() -> None:
+    stream = frames((POT_GRASP, 6)) + frames((POT_GRASP, 6), start=40) + frames((None, 6), start=46)
+    got = vote(stream, window=5, min_frames=4)
+    assert [(s.label, s.first_seq, s.last_seq, s.frames) for s in got] == [(POT_GRASP, 0, 45, 12)]
+
+
+def test_executions_are_emitted_once_ended_and_flush_closes_the_open_one() -> None:
+    voter = ExecutionVoter(window=3, min_frames=2)
+    emitted: list[Segment] = []
+    for f in frames((POT_GRASP, 5), (POT_MOVE, 5)):
+        emitted += voter.push(*f)
+    assert [s.label for s in emitted] == [POT_GRASP]  # the move has not ended yet
+    assert [s.label for s in voter.flush()] == [POT_MOVE]
+    assert voter.flush() == []
+    # after a flush the next stream starts afresh: nothing carries over
+    assert [s.label for s in vote(frames((POT_TILT, 1)), window=3, min_frames=2)] == []
+
+
+def test_a_short_run_at_the_end_of_a_stream_is_noise() -> None:
+    got = vote(frames((POT_GRASP, 6), (POT_MOVE, 2)), window=1, min_frames=3)
+    assert [(s.label, s.frames) for s in got] == [(POT_GRASP, 8)]
+
+
+def test_invalid_parameters_raise() -> None:
+    with pytest.raises(ValueError):
+        ExecutionVoter(window=0)
+    with pytest.raises(ValueError):
+        ExecutionVoter(min_frames=0)

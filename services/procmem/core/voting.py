@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import collections
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 Pair = tuple[str, str]
 """An execution label: (object, action)."""
@@ -49,3 +50,142 @@ def _pair(e: Sequence[str]) -> Pair:
     if len(e) != 2:
         raise ValueError(f"an execution is an (object, action) pair, got {e!r}")
     return (str(e[0]), str(e[1]))
+
+
+@dataclass(frozen=True, slots=True)
+class Segment:
+    """One voted execution: its label, the frames it spans and how many of them voted for it."""
+
+    label: Pair
+    first_seq: int
+    last_seq: int
+    first_stamp_ns: int
+    last_stamp_ns: int
+    frames: int
+    votes: int
+
+    @property
+    def vote_share(self) -> float:
+        return self.votes / self.frames
+
+
+@dataclass(slots=True)
+class _Run:
+    """Frames accumulated under one smoothed label (idle runs are tracked but never emitted)."""
+
+    label: Label
+    first: tuple[int, int] | None = None
+    last: tuple[int, int] | None = None
+    frames: int = 0
+    votes: int = 0
+
+    def add(self, seq: int, stamp_ns: int, raw: Label) -> None:
+        if self.first is None:
+            self.first = (seq, stamp_ns)
+        self.last = (seq, stamp_ns)
+        self.frames += 1
+        self.votes += raw == self.label
+
+    def segment(self) -> Segment | None:
+        if self.label is None or self.first is None or self.last is None:
+            return None
+        return Segment(
+            self.label, self.first[0], self.last[0], self.first[1], self.last[1], self.frames, self.votes
+        )
+
+
+Frame = tuple[int, int, Label]
+"""(seq, stamp_ns, raw label) of one received frame."""
+
+
+class ExecutionVoter:
+    """Streaming frame-level voter: ``push`` each frame's label, get the executions that ended.
+
+    Smoothing is a centred window: frame t is labelled by the majority of the ``window`` received
+    frames around it (ties: the label of the previous smoothed frame if tied, else frame t's own,
+    else the earliest), so decisions lag ``(window - 1) // 2`` frames and boundaries do not shift.
+    A smoothed run shorter than ``min_frames`` is absorbed by the execution in progress.
+    ``flush`` ends the stream (a demonstration mark): the open execution is emitted and the windows
+    start afresh, so no vote spans a mark.
+    """
+
+    def __init__(self, *, window: int = 5, min_frames: int = 4) -> None:
+        if window < 1 or min_frames < 1:
+            raise ValueError("window and min_frames must be >= 1")
+        self.window = window
+        self.min_frames = min_frames
+        self._ahead = (window - 1) // 2
+        self._behind = window - 1 - self._ahead
+        self._reset()
+
+    def _reset(self) -> None:
+        self._recent: collections.deque[Frame] = collections.deque()
+        self._next = 0
+        """Index in ``_recent`` of the next frame to smooth."""
+        self._smoothed: Label = None
+        self._open = _Run(None)
+        self._pending: list[Frame] = []
+        self._pending_label: Label = None
+
+    def push(self, seq: int, stamp_ns: int, label: Label) -> list[Segment]:
+        """One received frame (in seq order; gaps allowed). Returns the executions it ended."""
+        self._recent.append((seq, stamp_ns, label))
+        out: list[Segment] = []
+        while self._next < len(self._recent) and len(self._recent) - 1 - self._next >= self._ahead:
+            out += self._smooth_next()
+        return out
+
+    def flush(self) -> list[Segment]:
+        """End of stream: decide the remaining frames, emit the open execution, start afresh."""
+        out: list[Segment] = []
+        while self._next < len(self._recent):
+            out += self._smooth_next()
+        self._absorb_pending()
+        done = self._open.segment()
+        if done is not None:
+            out.append(done)
+        self._reset()
+        return out
+
+    def _smooth_next(self) -> list[Segment]:
+        i = self._next
+        lo, hi = max(0, i - self._behind), min(len(self._recent), i + self._ahead + 1)
+        labels = [f[2] for f in list(self._recent)[lo:hi]]
+        counts = collections.Counter(labels)
+        best = max(counts.values())
+        seq, stamp, raw = self._recent[i]
+        if counts[self._smoothed] == best:
+            smoothed = self._smoothed
+        elif counts[raw] == best:
+            smoothed = raw
+        else:
+            smoothed = next(x for x in labels if counts[x] == best)
+        self._smoothed = smoothed
+        self._next += 1
+        while self._next > self._behind:
+            self._recent.popleft()
+            self._next -= 1
+        return self._segment(seq, stamp, raw, smoothed)
+
+    def _segment(self, seq: int, stamp: int, raw: Label, smoothed: Label) -> list[Segment]:
+        if smoothed == self._open.label:
+            self._absorb_pending()
+            self._open.add(seq, stamp, raw)
+            return []
+        if not self._pending or smoothed != self._pending_label:
+            self._absorb_pending()
+            self._pending_label = smoothed
+        self._pending.append((seq, stamp, raw))
+        if len(self._pending) < self.min_frames:
+            return []
+        done = self._open.segment()
+        self._open = _Run(self._pending_label)
+        for f in self._pending:
+            self._open.add(*f)
+        self._pending = []
+        return [done] if done is not None else []
+
+    def _absorb_pending(self) -> None:
+        for f in self._pending:
+            self._open.add(*f)
+        self._pending = []
