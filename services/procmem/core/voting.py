@@ -23,6 +23,10 @@ Pair = tuple[str, str]
 Label = Pair | None
 """A frame's label; None is idle (no action, or the hand acts on nothing or is out of view)."""
 
+DEFAULT_WINDOW = 5
+DEFAULT_MIN_FRAMES = 4
+"""Chosen by measurement (docs/voting.md): ``procmem eval executions`` over window x min-frames."""
+
 
 def vote_sequences(sequences: Sequence[Sequence[Sequence[str]]]) -> list[Pair]:
     """The position-wise most frequent execution of several sequences of the same task (spec 3.6).
@@ -109,7 +113,7 @@ class ExecutionVoter:
     start afresh, so no vote spans a mark.
     """
 
-    def __init__(self, *, window: int = 5, min_frames: int = 4) -> None:
+    def __init__(self, *, window: int = DEFAULT_WINDOW, min_frames: int = DEFAULT_MIN_FRAMES) -> None:
         if window < 1 or min_frames < 1:
             raise ValueError("window and min_frames must be >= 1")
         self.window = window

@@ -1,0 +1,175 @@
+"""The voting service: handle() on its own (marks, acks, drops), then the real process over Zenoh."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import threading
+import time
+from typing import Any
+
+import pytest
+
+from procmem import codec, keys, messages
+from procmem.bus import Bus, Inbox, serve
+from procmem.errors import ConfigError, SchemaError
+from procmem.tasks import TASKS
+from procmem.voting import VotingService
+from tests.conftest import procmem_cmd
+from tests.validate import validate_message
+
+Label = tuple[str, str] | None
+WATER = list(TASKS["water-flower"])
+SCENE = ("watering_pot", "flowerpot", "bottle")
+
+
+def observation(seq: int, label: Label) -> messages.Observation:
+    """A frame seeing the scene's objects, the hand doing ``label`` (None: idle)."""
+    objects = [messages.ObjectLabel(label=o, score=1.0, box=[10 * i, 0, 8, 8]) for i, o in enumerate(SCENE)]
+    return messages.Observation(
+        seq=seq,
+        stamp_ns=1_000_000_000 + seq * 33_000_000,
+        frame_id="camera",
+        objects=objects,
+        action=label[1] if label else messages.IDLE,
+        action_score=1.0,
+        target=SCENE.index(label[0]) if label else None,
+    )
+
+
+def control(seq: int, command: str, frame_seq: int, task: str = "water-flower") -> messages.DemoControl:
+    return messages.DemoControl(seq=seq, stamp_ns=seq + 1, command=command, task=task, frame_seq=frame_seq)  # type: ignore[arg-type]
+
+
+def demo_labels(steps: list[tuple[str, str]], n: int = 10, idle: int = 8) -> list[Label]:
+    labels: list[Label] = [None] * idle
+    for step in steps:
+        labels += [step] * n
+    return labels + [None] * idle
+
+
+def demo_stream(steps: list[tuple[str, str]], flip_every: int = 0) -> list[tuple[str, Any]]:
+    """start(-1), the frames (a wrong label every ``flip_every`` frames), end(last frame)."""
+    labels = demo_labels(steps)
+    if flip_every:
+        labels = [("bottle", "tilt") if i % flip_every == 3 else x for i, x in enumerate(labels)]
+    stream: list[tuple[str, Any]] = [("demo/control", control(0, "start", -1))]
+    stream += [("observation", observation(i, x)) for i, x in enumerate(labels)]
+    return [*stream, ("demo/control", control(1, "end", len(labels) - 1))]
+
+
+def feed(service: VotingService, stream: list[tuple[str, Any]]) -> list[tuple[str, Any]]:
+    out: list[tuple[str, Any]] = []
+    for key, msg in stream:
+        out += [(topic.suffix, m) for topic, m in service.handle(key, msg)]
+    return out
+
+
+def summary(out: list[tuple[str, Any]]) -> list[Any]:
+    return [(m.object, m.action) if k == "execution" else m.command for k, m in out]
+
+
+def test_a_demonstration_gives_its_executions_between_its_marks() -> None:
+    clean = feed(VotingService(), demo_stream(WATER))
+    assert summary(clean) == ["start", *WATER, "end"]
+    executions = [m for k, m in clean if k == "execution"]
+    assert [e.seq for e in executions] == [0, 1, 2, 3]
+    first = executions[0]
+    assert (first.first_seq, first.last_seq, first.frames, first.vote_share) == (8, 17, 10, 1.0)
+    assert first.stamp_ns == first.last_stamp_ns == observation(17, None).stamp_ns
+    assert first.first_stamp_ns == observation(8, None).stamp_ns
+    noisy = feed(VotingService(), demo_stream(WATER, flip_every=7))
+    assert summary(noisy) == ["start", *WATER, "end"]
+    assert all(0.7 <= m.vote_share < 1.0 for k, m in noisy if k == "execution")
+    for _, m in clean + noisy:
+        validate_message(m)
+
+
+def test_a_mark_is_held_until_its_frame_and_then_closes_the_open_execution() -> None:
+    service = VotingService(window=3, min_frames=3)
+    assert feed(service, [("demo/control", control(0, "start", -1))])[0][1].command == "start"
+    labels = [WATER[0]] * 6 + [WATER[1]] * 6
+    early = feed(service, [("observation", observation(i, x)) for i, x in enumerate(labels[:10])])
+    assert summary(early) == [WATER[0]]
+    # the end mark arrives before its frames: held, nothing forwarded
+    assert feed(service, [("demo/control", control(1, "end", 11))]) == []
+    assert service.ack("demo/control", None).controls == 1
+    late = feed(service, [("observation", observation(i, labels[i])) for i in range(10, 12)])
+    assert summary(late) == [WATER[1], "end"]
+    assert late[0][1].last_seq == 11
+
+
+def test_a_mark_whose_frame_never_came_goes_before_the_next_frame() -> None:
+    service = VotingService(window=1, min_frames=2)
+    feed(service, [("demo/control", control(0, "start", -1))])
+    feed(service, [("observation", observation(i, WATER[0])) for i in range(5)])
+    assert feed(service, [("demo/control", control(1, "end", 6))]) == []
+    out = feed(
+        service, [("observation", observation(7, WATER[1])), ("observation", observation(8, WATER[1]))]
+    )
+    assert summary(out) == [WATER[0], "end"]
+    assert out[0][1].last_seq == 4
+
+
+def test_a_new_stream_releases_held_marks_and_restarts_seq_tracking() -> None:
+    service = VotingService(window=1, min_frames=2)
+    feed(service, [("demo/control", control(0, "start", -1))])
+    feed(service, [("observation", observation(i, WATER[0])) for i in range(5)])
+    feed(service, [("demo/control", control(1, "end", 20))])  # frames 5..20 were lost
+    out = feed(service, [("demo/control", control(2, "reset", -1, "pour-bottle"))])
+    assert summary(out) == [WATER[0], "end", "reset"]
+    assert service.ack("demo/control", None).frame_seq == -1
+    out = feed(service, [("observation", observation(i, WATER[2])) for i in range(3)])
+    assert service.dropped.total() == 0 and service.last_seq == 2
+    assert summary(out + feed(service, [("demo/control", control(3, "end", 2))])) == [WATER[2], "end"]
+
+
+def test_repeated_and_out_of_order_observations_are_dropped_and_counted() -> None:
+    service = VotingService(window=1, min_frames=2)
+    feed(service, [("demo/control", control(0, "start", -1))])
+    stream = [observation(i, WATER[0]) for i in (0, 1, 2, 2, 1, 3)] + [observation(4, None)] * 3
+    out = feed(service, [("observation", o) for o in stream])
+    assert service.dropped == {"repeated": 3, "out_of_order": 1}
+    ack = service.ack("observation", stream[-1])
+    assert (ack.frame_seq, ack.controls, ack.emitted) == (4, 1, 1)
+    assert [(m.first_seq, m.last_seq, m.frames) for _, m in out] == []
+    (done,) = [m for _, m in feed(service, [("observation", observation(i, None)) for i in (5, 6)])]
+    assert (done.first_seq, done.last_seq, done.frames) == (0, 3, 4)
+
+
+def test_a_gap_in_seq_numbers_does_not_split_an_execution() -> None:
+    service = VotingService(window=3, min_frames=3)
+    seqs = [*range(6), *range(30, 36)]
+    stream = [("demo/control", control(0, "start", -1))]
+    stream += [("observation", observation(s, WATER[1])) for s in seqs]
+    out = feed(service, [*stream, ("demo/control", control(1, "end", 35))])
+    assert [(m.first_seq, m.last_seq, m.frames) for k, m in out if k == "execution"] == [(0, 35, 12)]
+
+
+def test_acks_count_forwarded_marks_and_everything_emitted() -> None:
+    service = VotingService()
+    stream = demo_stream(WATER)
+    acks = []
+    for key, msg in stream:
+        service.handle(key, msg)
+        acks.append(service.ack(key, msg))
+    assert [a.seq for a in acks] == list(range(len(stream)))
+    assert acks[0].frame_seq == -1 and acks[0].controls == 1 and acks[0].emitted == 1
+    assert acks[-1].frame_seq == stream[-2][1].seq
+    assert (acks[-1].controls, acks[-1].emitted) == (2, 6)
+    assert all(a.service == "voting" for a in acks)
+    validate_message(acks[-1])
+
+
+def test_bad_input_raises_schema_errors_and_bad_settings_config_errors() -> None:
+    service = VotingService()
+    bad = dataclasses.replace(observation(0, WATER[0]), target=7)
+    with pytest.raises(SchemaError):
+        service.handle("observation", bad)
+    with pytest.raises(SchemaError):
+        service.handle("observation", control(0, "start", -1))
+    assert service.last_seq == -1
+    with pytest.raises(ConfigError):
+        VotingService(window=0)
+    with pytest.raises(ConfigError):
+        VotingService(min_frames=0)
