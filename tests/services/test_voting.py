@@ -4,19 +4,18 @@ from __future__ import annotations
 
 import dataclasses
 import subprocess
-import threading
 import time
 from typing import Any
 
 import pytest
 
 from procmem import codec, keys, messages
-from procmem.bus import Bus, Inbox, serve
+from procmem.bus import Bus, Inbox, wait_for
 from procmem.errors import ConfigError, SchemaError
 from procmem.tasks import TASKS
 from procmem.voting import VotingService
 from tests.conftest import procmem_cmd
-from tests.validate import validate_message
+from tests.validate import validate_message, validate_payload
 
 Label = tuple[str, str] | None
 WATER = list(TASKS["water-flower"])
@@ -173,3 +172,71 @@ def test_bad_input_raises_schema_errors_and_bad_settings_config_errors() -> None
         VotingService(window=0)
     with pytest.raises(ConfigError):
         VotingService(min_frames=0)
+
+
+def reply_of(bus: Bus, key: str) -> Any:
+    """The decoded first reply to a get on ``key`` (a round trip: earlier declarations have landed)."""
+    for reply in bus._session().get(key, timeout=5.0):
+        if reply.ok is not None:
+            return codec.decode(reply.ok.payload.to_bytes())
+    return None
+
+
+def test_the_voting_process_over_the_bus_publishes_each_execution_once_in_order(router, bus_cfg) -> None:  # type: ignore[no-untyped-def]
+    stream = demo_stream(WATER, flip_every=7) + demo_stream(WATER[1:])
+    expected = feed(VotingService(window=5, min_frames=4), stream)
+    proc = subprocess.Popen(
+        procmem_cmd(
+            "run",
+            "voting",
+            "-e",
+            router.endpoint,
+            "--namespace",
+            "test",
+            "--window",
+            "5",
+            "--min-frames",
+            "4",
+        ),
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        with Bus(bus_cfg, "test-voting") as bus:
+            assert wait_for(lambda: "voting" in bus.alive_services(0.5), 20)
+            inbox = Inbox()
+            ack_key = keys.ack_key("test", "voting")
+            bus.subscribe([bus.key(keys.EXECUTION_STREAM), ack_key], inbox)
+            assert isinstance(reply_of(bus, ack_key), messages.ReplyError)
+            bus.put(bus.key("observation"), b"\x00garbage", "application/msgpack;schema=Observation/1")
+            for key, msg in stream:
+                bus.publish_to(bus.key(key), msg)
+            got: list[tuple[str, Any]] = []
+            acks: list[messages.Ack] = []
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline and not (
+                acks and acks[-1].controls == 4 and len(got) >= acks[-1].emitted
+            ):
+                item = inbox.get(timeout=0.2)
+                if item is None:
+                    continue
+                key, payload, _ = item
+                validate_payload(payload)
+                msg = codec.decode(payload)
+                if key == ack_key:
+                    acks.append(msg)
+                else:
+                    got.append((key.removeprefix(bus.key("")), msg))
+            time.sleep(0.3)  # anything extra (a duplicate) would arrive now
+            while (item := inbox.get(timeout=0.1)) is not None:
+                if item[0] != ack_key:
+                    got.append((item[0].removeprefix(bus.key("")), codec.decode(item[1])))
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=10)
+    assert got == expected
+    assert summary(got) == ["start", *WATER, "end", "start", *WATER[1:], "end"]
+    assert len(acks) == len(stream)  # one per handled message; the garbage one is rejected, not acked
+    assert (acks[-1].frame_seq, acks[-1].controls, acks[-1].emitted) == (stream[-2][1].seq, 4, len(expected))
+    assert proc.returncode == 0, err
+    assert "rejected" in err
