@@ -1,0 +1,188 @@
+"""``procmem run capture``: the first process, a camera on the bus (frames and demonstration marks).
+
+Examples::
+
+    procmem run capture --source sim:water-flower:1 --fps 30
+    procmem run capture --source mcap:recordings/train/water-flower-1.mcap
+    procmem run capture --source tum:tests/fixtures/tum --fps 5
+    procmem run capture --source realsense --qos deterministic
+
+Capture paces by the monotonic clock against absolute deadlines (item k is due at start +
+offset k, so lateness never accumulates into drift). A frame whose successor is already due when
+capture gets to it is dropped unproduced and counted, so a slow source or a blocked publisher
+never makes capture fall behind the camera. Stamps are capture time (epoch ns, advanced by the
+monotonic clock so they never go backwards); seq is renumbered from 0 for frames and for marks.
+QoS defaults to ``live`` (frames congestion-control DROP): ``--qos`` or ``$PROCMEM_QOS`` override it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import dataclasses
+import logging
+import os
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+from procmem import bus, keys
+from procmem.errors import ProcmemError
+from procmem.messages import DemoControl, Frame
+from procmem.sources import SPECS, Item, Source, open_source
+
+log = logging.getLogger(__name__)
+
+REPORT_S = 5.0
+"""Seconds between progress log lines."""
+
+Publish = Callable[[keys.Topic, Any], None]
+
+
+@dataclass(slots=True)
+class CaptureStats:
+    """What capture did: published frames and marks, frames dropped late and by the source."""
+
+    frames: int = 0
+    controls: int = 0
+    late: int = 0
+    source_dropped: int = 0
+    elapsed_s: float = 0.0
+
+    def line(self) -> str:
+        rate = self.frames / self.elapsed_s if self.elapsed_s > 0 else 0.0
+        return (
+            f"{self.frames} frames ({rate:.1f}/s), {self.controls} marks, "
+            f"dropped {self.late} late + {self.source_dropped} by the source"
+        )
+
+
+class _Lookahead:
+    """The source's items with a peek at the next frame's due time (to know if a frame is stale)."""
+
+    def __init__(self, items: Iterator[Item]) -> None:
+        self._items = items
+        self._pending: collections.deque[Item] = collections.deque()
+
+    def pop(self) -> Item | None:
+        return self._pending.popleft() if self._pending else next(self._items, None)
+
+    def next_frame_offset(self) -> int | None:
+        for item in self._pending:
+            if item.kind == "frame":
+                return item.offset_ns
+        for item in self._items:
+            self._pending.append(item)
+            if item.kind == "frame":
+                return item.offset_ns
+        return None
+
+
+def stream(
+    source: Source, publish: Publish, stop: threading.Event, report_s: float = REPORT_S
+) -> CaptureStats:
+    """Publish ``source``'s items on their deadlines until it ends or ``stop`` is set."""
+    stats = CaptureStats()
+    items = _Lookahead(iter(source.items()))
+    t0, epoch0 = time.monotonic_ns(), time.time_ns()
+    next_report = t0 + int(report_s * 1e9)
+    last_frame = -1
+    first = True
+    while not stop.is_set():
+        item = items.pop()
+        if item is None:
+            break
+        if first and item.kind != "control":
+            # Every stream starts with a mark at frame_seq -1, so downstream sees seq restart at 0.
+            publish(
+                keys.DEMO_CONTROL,
+                DemoControl(seq=0, stamp_ns=epoch0, command="reset", task=source.name, frame_seq=-1),
+            )
+            stats.controls += 1
+        first = False
+        if item.offset_ns is not None:
+            if item.kind == "frame":
+                successor = items.next_frame_offset()
+                if successor is not None and time.monotonic_ns() >= t0 + successor:
+                    stats.late += 1
+                    continue
+            wait_ns = t0 + item.offset_ns - time.monotonic_ns()
+            if wait_ns > 0 and stop.wait(wait_ns / 1e9):
+                break
+        msg = item.produce()
+        now = time.monotonic_ns()
+        stamp = epoch0 + (now - t0)
+        if isinstance(msg, Frame):
+            publish(keys.FRAME, dataclasses.replace(msg, seq=stats.frames, stamp_ns=stamp))
+            last_frame = stats.frames
+            stats.frames += 1
+        else:
+            mark = dataclasses.replace(msg, seq=stats.controls, stamp_ns=stamp, frame_seq=last_frame)
+            publish(keys.DEMO_CONTROL, mark)
+            stats.controls += 1
+        if now >= next_report:
+            stats.elapsed_s, stats.source_dropped = (now - t0) / 1e9, source.dropped
+            log.info("capture: %s", stats.line())
+            next_report = now + int(report_s * 1e9)
+    stats.elapsed_s = (time.monotonic_ns() - t0) / 1e9
+    stats.source_dropped = source.dropped
+    return stats
+
+
+def run(
+    cfg: bus.BusConfig, source: Source, stop: threading.Event, report_s: float = REPORT_S
+) -> CaptureStats:
+    """Hold the capture liveliness token and stream ``source`` onto the bus."""
+    with bus.Bus(cfg, "capture") as b:
+        b.publisher(keys.FRAME)
+        b.publisher(keys.DEMO_CONTROL)
+        b.alive()
+        log.info(
+            "capture: %s -> %s (namespace %s, qos %s)",
+            source.name,
+            b.key(keys.FRAME.suffix),
+            cfg.namespace,
+            cfg.qos,
+        )
+        stats = stream(source, b.publish, stop, report_s)
+    log.info("capture: stopped after %s", stats.line())
+    return stats
+
+
+def bus_config(args: argparse.Namespace) -> bus.BusConfig:
+    """The shared bus flags, except that capture defaults to live QoS (a camera does not wait)."""
+    cfg = bus.bus_config_from_args(args)
+    if args.qos is None and not os.environ.get("PROCMEM_QOS"):
+        cfg = dataclasses.replace(cfg, qos="live")
+    return cfg
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="procmem run capture", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    bus.add_bus_args(parser)
+    parser.add_argument("--source", required=True, metavar="SRC", help=SPECS)
+    parser.add_argument(
+        "--fps", type=float, help="frame rate (default 30; mcap: the recorded timing unless given)"
+    )
+    parser.add_argument("--report-s", type=float, default=REPORT_S, help="seconds between progress lines")
+    args = parser.parse_args(argv)
+    import cv2
+
+    cv2.setNumThreads(1)
+    stop = bus.stop_on_signals()
+    try:
+        cfg = bus_config(args)
+        source = open_source(args.source, args.fps)
+        try:
+            run(cfg, source, stop, args.report_s)
+        finally:
+            source.close()
+    except ProcmemError as exc:
+        print(f"procmem: error: {exc}", file=sys.stderr)
+        return 1
+    return 0

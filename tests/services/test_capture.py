@@ -1,0 +1,240 @@
+"""The capture service: pacing and drop counting in process, then the real process over Zenoh."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import signal
+import subprocess
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from procmem import capture, codec, keys
+from procmem.bus import Bus, BusConfig, Inbox, wait_for
+from procmem.frames import frame_arrays, make_frame
+from procmem.messages import DemoControl, Frame
+from procmem.recording.writer import RecordingWriter
+from procmem.sources import Item, McapSource
+from tests.conftest import Router, procmem_cmd
+
+T0 = 1_700_000_000_000_000_000
+ENV = {**os.environ, "PROCMEM_LOG": "info"}
+
+
+def tiny_frame(i: int, stamp_ns: int = 0) -> Frame:
+    """A 32x24 frame whose colour bytes all equal ``i`` (so order survives renumbering)."""
+    return make_frame(
+        seq=100 + i,
+        stamp_ns=stamp_ns,
+        bgr=np.full((24, 32, 3), i, np.uint8),
+        depth=np.full((24, 32), 1000, np.uint16),
+        depth_scale=1000.0,
+        fx=30.0,
+        fy=30.0,
+        cx=15.5,
+        cy=11.5,
+    )
+
+
+def write_demo(path: Path, frames: int, fps: float) -> Path:
+    """A demonstration recording: start(-1), ``frames`` frames at ``fps``, end(last frame)."""
+    period = int(1e9 / fps)
+    with RecordingWriter(path) as w:
+        start = DemoControl(seq=0, stamp_ns=T0, command="start", task="pour-bottle", frame_seq=-1)
+        w.write_message(keys.DEMO_CONTROL.key("default"), start, log_time_ns=T0)
+        for i in range(frames):
+            stamp = T0 + i * period
+            w.write_message(keys.FRAME.key("default"), tiny_frame(i, stamp), log_time_ns=stamp)
+        last = T0 + (frames - 1) * period
+        end = DemoControl(seq=1, stamp_ns=last, command="end", task="pour-bottle", frame_seq=100 + frames - 1)
+        w.write_message(keys.DEMO_CONTROL.key("default"), end, log_time_ns=last + 1)
+    return path
+
+
+def received(inbox: Inbox) -> dict[str, list[Any]]:
+    out: dict[str, list[Any]] = {}
+    while (item := inbox.get(timeout=0.3)) is not None:
+        key, payload, encoding = item
+        out.setdefault(key.split("/", 2)[2], []).append(codec.decode(payload, encoding))
+    return out
+
+
+class SlowSource:
+    """``frames`` frames due every ``1/fps`` s, each taking ``produce_s`` to make."""
+
+    name = "slow"
+    dropped = 0
+
+    def __init__(self, frames: int, fps: float, produce_s: float) -> None:
+        self.frames, self.period_ns, self.produce_s = frames, int(1e9 / fps), produce_s
+        self.produced = 0
+
+    def _make(self, i: int) -> Frame:
+        time.sleep(self.produce_s)
+        self.produced += 1
+        return tiny_frame(i)
+
+    def items(self) -> Iterator[Item]:
+        for i in range(self.frames):
+            yield Item("frame", i * self.period_ns, lambda i=i: self._make(i))  # type: ignore[misc]
+
+    def close(self) -> None:
+        pass
+
+
+def test_a_recording_is_paced_by_its_timing_and_renumbered(tmp_path: Path) -> None:
+    source = McapSource(str(write_demo(tmp_path / "demo.mcap", 20, 50.0)))
+    out: list[tuple[str, Any, int]] = []
+    stats = capture.stream(
+        source, lambda t, m: out.append((t.suffix, m, time.monotonic_ns())), threading.Event()
+    )
+    assert [k for k, _, _ in out] == ["demo/control", *["frame"] * 20, "demo/control"]
+    frames = [m for k, m, _ in out if k == "frame"]
+    assert [f.seq for f in frames] == list(range(20))
+    assert [int(frame_arrays(f)[0][0, 0, 0]) for f in frames] == list(range(20))
+    stamps = [f.stamp_ns for f in frames]
+    assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
+    assert abs((stamps[-1] - stamps[0]) / 1e9 - 19 / 50) < 0.1
+    marks = [m for k, m, _ in out if k == "demo/control"]
+    assert [(m.seq, m.command, m.frame_seq) for m in marks] == [(0, "start", -1), (1, "end", 19)]
+    assert (stats.frames, stats.controls, stats.late) == (20, 2, 0)
+
+
+def test_deadlines_do_not_drift_and_fps_retimes_a_recording(tmp_path: Path) -> None:
+    source = McapSource(str(write_demo(tmp_path / "demo.mcap", 60, 10.0)), fps=200.0)
+    sent: list[int] = []
+    capture.stream(
+        source, lambda t, m: sent.append(time.monotonic_ns()) if t == keys.FRAME else None, threading.Event()
+    )
+    # 59 periods of 5 ms, measured from the first frame: absolute deadlines keep the error below one
+    # period however many frames there are (relative sleeps would add each one's overshoot).
+    assert len(sent) == 60
+    assert abs((sent[-1] - sent[0]) / 1e6 - 59 * 5.0) < 25
+
+
+def test_a_source_slower_than_the_rate_is_dropped_and_counted(router: Router) -> None:
+    source = SlowSource(frames=40, fps=100.0, produce_s=0.025)
+    cfg = BusConfig(connect=(router.endpoint,), namespace="test", qos="live")
+    with Bus(BusConfig(connect=(router.endpoint,), namespace="test"), "test") as listener:
+        inbox = Inbox()
+        listener.subscribe([keys.FRAME.key("test")], inbox)
+        stats = capture.run(cfg, source, threading.Event())
+        frames = received(inbox).get("frame", [])
+    assert stats.frames == source.produced
+    assert stats.frames + stats.late == 40
+    assert stats.late >= 15, stats  # ~25 ms per frame against 10 ms deadlines: most are skipped
+    assert stats.frames >= 5
+    assert [f.seq for f in frames] == list(range(len(frames)))
+    assert len(frames) == stats.frames
+
+
+def test_the_process_publishes_a_recording_as_a_camera(router: Router, tmp_path: Path) -> None:
+    path = write_demo(tmp_path / "demo.mcap", 20, 20.0)
+    with Bus(BusConfig(connect=(router.endpoint,), namespace="test"), "test") as listener:
+        inbox = Inbox()
+        listener.subscribe([f"{keys.ROOT}/test/**"], inbox)
+        before = time.time_ns()
+        proc = subprocess.run(
+            procmem_cmd("run", "capture", "--source", f"mcap:{path}", "-e", router.endpoint, "-n", "test"),
+            capture_output=True,
+            text=True,
+            env=ENV,
+            timeout=30,
+        )
+        after = time.time_ns()
+        got = received(inbox)
+    assert proc.returncode == 0, proc.stderr
+    assert "qos live" in proc.stderr
+    assert "stopped after 20 frames" in proc.stderr and "dropped 0 late" in proc.stderr
+    frames = got["frame"]
+    assert [f.seq for f in frames] == list(range(20))
+    assert [int(frame_arrays(f)[0][0, 0, 0]) for f in frames] == list(range(20))
+    assert before < frames[0].stamp_ns < frames[-1].stamp_ns < after
+    span_s = (frames[-1].stamp_ns - frames[0].stamp_ns) / 1e9
+    assert 0.7 < span_s < 1.5  # 19 periods of 50 ms, loosely
+    marks = got["demo/control"]
+    assert [(m.seq, m.command, m.frame_seq) for m in marks] == [(0, "start", -1), (1, "end", 19)]
+    assert before < marks[0].stamp_ns <= frames[0].stamp_ns
+
+
+def test_sources_without_marks_start_with_a_reset(tmp_path: Path) -> None:
+    path = tmp_path / "frames.mcap"
+    with RecordingWriter(path) as w:
+        for i in range(3):
+            w.write_message(keys.FRAME.key("lab"), tiny_frame(i, T0), log_time_ns=T0 + i * 10_000_000)
+    out: list[Any] = []
+    capture.stream(McapSource(str(path)), lambda t, m: out.append(m), threading.Event())
+    first = out[0]
+    assert isinstance(first, DemoControl)
+    assert (first.command, first.frame_seq, first.task) == ("reset", -1, f"mcap:{path}")
+    assert [f.seq for f in out[1:]] == [0, 1, 2]
+
+
+def test_the_process_holds_its_token_and_stops_on_sigterm(router: Router, tmp_path: Path) -> None:
+    path = write_demo(tmp_path / "long.mcap", 100, 10.0)  # 10 s
+    with Bus(BusConfig(connect=(router.endpoint,), namespace="test"), "test") as listener:
+        inbox = Inbox()
+        listener.subscribe([keys.FRAME.key("test")], inbox)
+        proc = subprocess.Popen(
+            procmem_cmd("run", "capture", "--source", f"mcap:{path}", "-e", router.endpoint, "-n", "test"),
+            stderr=subprocess.PIPE,
+            text=True,
+            env=ENV,
+        )
+        try:
+            assert wait_for(lambda: "capture" in listener.alive_services(0.5), 10)
+            assert inbox.get(timeout=10) is not None
+            proc.send_signal(signal.SIGTERM)
+            _, err = proc.communicate(timeout=5)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        assert proc.returncode == 0, err
+        assert "stopped after" in err
+        assert wait_for(lambda: "capture" not in listener.alive_services(0.5), 5)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("pyrealsense2") is not None, reason="pyrealsense2 is installed")
+def test_realsense_without_its_package_says_so_in_one_line() -> None:
+    proc = subprocess.run(
+        procmem_cmd("run", "capture", "--source", "realsense"), capture_output=True, text=True, timeout=30
+    )
+    assert proc.returncode == 1
+    assert proc.stderr.strip().splitlines() == [
+        "procmem: error: the realsense source needs the pyrealsense2 package: pip install 'procmem[realsense]'"
+    ]
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [("webcam", "invalid --source 'webcam'"), ("mcap:/nonexistent.mcap", "/nonexistent.mcap: no such file")],
+)
+def test_bad_sources_fail_in_one_line(spec: str, message: str) -> None:
+    proc = subprocess.run(
+        procmem_cmd("run", "capture", "--source", spec), capture_output=True, text=True, timeout=30
+    )
+    assert proc.returncode == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("procmem: error: ") and message in lines[0], lines
+
+
+def test_capture_defaults_to_live_qos_unless_told_otherwise(monkeypatch: pytest.MonkeyPatch) -> None:
+    import argparse
+
+    from procmem import bus
+
+    parser = argparse.ArgumentParser()
+    bus.add_bus_args(parser)
+    monkeypatch.delenv("PROCMEM_QOS", raising=False)
+    assert capture.bus_config(parser.parse_args([])).qos == "live"
+    assert capture.bus_config(parser.parse_args(["--qos", "deterministic"])).qos == "deterministic"
+    monkeypatch.setenv("PROCMEM_QOS", "deterministic")
+    assert capture.bus_config(parser.parse_args([])).qos == "deterministic"
+    assert capture.bus_config(parser.parse_args(["--qos", "live"])).qos == "live"
