@@ -1,0 +1,51 @@
+"""``procmem health SERVICE``: exit 0 if the service's liveliness token is visible, else 1.
+
+It is compose.yaml's healthcheck (``["CMD", "procmem", "health", "memory"]``) and what
+``procmem up`` evaluates natively, so Docker and local runs agree on what "healthy" means.
+
+Examples::
+
+    procmem health router
+    procmem health memory --namespace lab --timeout 5
+    procmem health capture -e tcp/robot.local:7447
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def register(sub: Any) -> None:
+    from procmem.bus import add_bus_args
+
+    p = sub.add_parser(
+        "health",
+        help="is a service alive on the bus (its liveliness token)",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("service", help="a procmem program name, e.g. router or memory")
+    p.add_argument("--timeout", type=float, default=2.0, metavar="S", help="seconds to wait (default 2)")
+    add_bus_args(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from procmem import keys
+    from procmem.bus import Bus, bus_config_from_args
+    from procmem.errors import TransportError
+
+    cfg = bus_config_from_args(args)
+    cfg = replace(cfg, connect_timeout_ms=max(1, int(args.timeout * 1000)))
+    key = keys.alive_key(cfg.namespace, args.service)
+    try:
+        with Bus(cfg, "health") as bus:
+            alive = args.service in bus.alive_services(timeout_s=args.timeout)
+    except TransportError as exc:
+        print(f"{args.service}: unhealthy ({exc})")
+        return 1
+    print(f"{args.service}: {'healthy' if alive else 'unhealthy'} ({key} {'seen' if alive else 'not seen'})")
+    return 0 if alive else 1

@@ -1,0 +1,51 @@
+"""``procmem up [SERVICE ...]``: run compose.yaml's services as local processes, without Docker.
+
+Services start in ``depends_on`` order; ``condition: service_healthy`` waits for the service's
+liveliness token (``procmem health``), crashed services restart as ``restart:`` says, output is
+prefixed per service, and SIGINT/SIGTERM stops everything in reverse start order.
+
+Examples::
+
+    procmem up                                   # router + the five services from ./compose.yaml
+    procmem up memory                            # memory and what it depends on
+    PROCMEM_SOURCE=mcap:recordings/cue/water-flower-cue1.mcap procmem up
+    procmem up -f tests/fixtures/launcher/compose.yaml --abort-on-exit
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "up",
+        help="run compose.yaml's services as local processes",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("services", nargs="*", metavar="SERVICE", help="services to start (default: all)")
+    p.add_argument("-f", "--file", default="compose.yaml", help="the compose file (default ./compose.yaml)")
+    p.add_argument(
+        "--abort-on-exit", action="store_true", help="stop everything when any service exits for good (CI)"
+    )
+    p.add_argument(
+        "--timeout", type=float, default=60.0, metavar="S", help="seconds to wait for each service's health"
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from procmem.bus import stop_on_signals
+    from procmem.launcher import Launcher
+
+    interrupt = stop_on_signals()
+    launcher = Launcher(args.file, args.services or None, timeout_s=args.timeout, interrupt=interrupt)
+    try:
+        launcher.start()
+        if not interrupt.is_set():
+            launcher.output.write(f"up: {', '.join(launcher.names)} running; Ctrl-C stops them")
+        return launcher.wait(abort_on_exit=args.abort_on_exit)
+    finally:
+        launcher.stop()

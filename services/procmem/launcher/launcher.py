@@ -1,0 +1,151 @@
+"""Run a compose file's services as local processes: ordered, health-gated, supervised.
+
+Example (what the demo does in-process)::
+
+    from procmem.launcher import Launcher
+
+    with Launcher("compose.yaml", services=["memory"], env={**os.environ, "PROCMEM_PORT": "7450"}) as up:
+        print(up.status()["memory"].pid)   # router, voting, ... memory are healthy here
+    # every process is stopped here, in reverse start order
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import IO
+
+from procmem.launcher.health import AliveWatcher, check
+from procmem.launcher.model import LaunchError, Project, load_project
+from procmem.launcher.process import Output, ProcessStatus, ServiceProcess
+
+POLL_S = 0.05
+
+
+class Launcher:
+    """Start ``services`` (and their dependencies) from ``compose_path``; a context manager.
+
+    ``env`` replaces ``os.environ`` for interpolation and as the base of every process's
+    environment. ``timeout_s`` bounds each wait for a dependency condition and for health.
+    ``output`` receives the prefixed lines (default stdout); setting ``interrupt`` (a signal
+    handler's event) abandons start-up and ``wait``.
+    """
+
+    def __init__(
+        self,
+        compose_path: str | Path = "compose.yaml",
+        services: list[str] | None = None,
+        env: Mapping[str, str] | None = None,
+        *,
+        timeout_s: float = 60.0,
+        output: IO[str] | None = None,
+        interrupt: threading.Event | None = None,
+    ) -> None:
+        self.env = dict(os.environ if env is None else env)
+        self.project: Project = load_project(compose_path, self.env)
+        self.names = self.project.selection(services)
+        self.timeout_s = timeout_s
+        self.output = Output(output, max(len(n) for n in self.names))
+        self.stopping = threading.Event()
+        self.interrupted = interrupt or threading.Event()
+        """Set (e.g. by a signal handler) to abandon start-up and waits."""
+        self.watcher = AliveWatcher(self.project.connect)
+        self.procs: dict[str, ServiceProcess] = {}
+        self._healthy_pid: dict[str, int] = {}
+        self._last_probe: dict[str, float] = {}
+
+    def __enter__(self) -> Launcher:
+        try:
+            self.start()
+        except BaseException:
+            self.stop()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def start(self) -> None:
+        """Start every selected service once its dependencies' conditions hold, then wait for health."""
+        for name in self.names:
+            spec = self.project.services[name]
+            for dep, condition in spec.depends_on.items():
+                if dep in self.procs:
+                    self._wait(dep, condition)
+            if self.interrupted.is_set():
+                return
+            proc = ServiceProcess(spec, self.env, self.output, self.stopping)
+            self.procs[name] = proc
+            proc.start()
+        for name in self.names:
+            if self.project.services[name].healthcheck is not None:
+                self._wait(name, "service_healthy")
+
+    def _wait(self, name: str, condition: str) -> None:
+        """Block until ``name`` meets ``condition``; LaunchError if it cannot any more or times out."""
+        proc = self.procs[name]
+        deadline = time.monotonic() + self.timeout_s
+        while not self.interrupted.is_set():
+            if condition == "service_started":
+                return
+            if condition == "service_healthy" and self.healthy(name):
+                return
+            if proc.finished:
+                if condition == "service_completed_successfully" and proc.exit_code == 0:
+                    return
+                last = f": {proc.tail[-1].removeprefix('procmem: error: ')}" if proc.tail else ""
+                raise LaunchError(
+                    f"{name} exited with code {proc.exit_code} (restarts {proc.restarts}){last}"
+                )
+            if time.monotonic() > deadline:
+                want = "healthy" if condition == "service_healthy" else "completed"
+                raise LaunchError(f"{name} not {want} after {self.timeout_s:g} s (restarts {proc.restarts})")
+            time.sleep(POLL_S)
+
+    def healthy(self, name: str) -> bool:
+        """Whether ``name`` runs and passes its healthcheck (no healthcheck: whether it runs)."""
+        proc = self.procs.get(name)
+        if proc is None or not proc.running:
+            return False
+        health = self.project.services[name].healthcheck
+        if health is None:
+            return True
+        if health.alive is not None:
+            return self.watcher.is_alive(health.namespace, health.alive)
+        pid = proc.pid or 0
+        if self._healthy_pid.get(name) == pid:  # command checks gate start-up only, as in compose
+            return True
+        now = time.monotonic()
+        if now - self._last_probe.get(name, 0.0) < health.interval_s:
+            return False
+        self._last_probe[name] = now
+        if check(health, self.watcher, proc.env, str(proc.spec.working_dir)):
+            self._healthy_pid[name] = pid
+            return True
+        return False
+
+    def status(self) -> dict[str, ProcessStatus]:
+        """pid, restarts and last exit code of every started service, in start order."""
+        return {name: proc.status() for name, proc in self.procs.items()}
+
+    def wait(self, abort_on_exit: bool = False) -> int:
+        """Block until ``interrupted``, every process finished, or (``abort_on_exit``) any finished.
+
+        Returns 0 when interrupted, else the exit code of the process that ended the wait.
+        """
+        while not self.interrupted.wait(POLL_S):
+            finished = [p for p in self.procs.values() if p.finished]
+            if finished and (abort_on_exit or len(finished) == len(self.procs)):
+                codes = [p.exit_code or 0 for p in finished]
+                return next((c for c in codes if c != 0), 0)
+        return 0
+
+    def stop(self) -> None:
+        """Stop services in reverse start order (stop_signal, then SIGKILL after the grace period)."""
+        self.stopping.set()
+        for name in reversed(list(self.procs)):
+            self.procs[name].stop()
+        self.watcher.close()

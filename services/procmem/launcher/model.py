@@ -1,0 +1,325 @@
+"""compose.yaml as data: interpolation, the ``x-procmem`` local overrides, and start order.
+
+Only what a local process runner needs is modelled (command, environment, dependencies,
+healthcheck, restart, stop); image, build, ports and volumes belong to Docker and are ignored.
+Local differences live in ``x-procmem`` blocks, so one file serves both Docker and ``procmem up``:
+
+* top level ``x-procmem.environment`` is added to every service's environment, and
+  ``x-procmem.connect`` is the endpoint the launcher watches liveliness tokens on;
+* a service's ``x-procmem`` block replaces that service's keys (``environment`` is merged).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import signal
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from procmem.errors import ConfigError, ProcmemError
+
+EXTENSION = "x-procmem"
+CONDITIONS = ("service_started", "service_healthy", "service_completed_successfully")
+
+_VAR = re.compile(
+    r"\$(?:(?P<escaped>\$)"
+    r"|\{(?P<braced>[A-Za-z_][A-Za-z0-9_]*)(?:(?P<op>:?[-?+])(?P<arg>(?:[^{}]|\{[^{}]*\})*))?\}"
+    r"|(?P<named>[A-Za-z_][A-Za-z0-9_]*))"
+)
+_DURATION = re.compile(r"(\d+(?:\.\d+)?)(us|ms|s|m|h)")
+_UNIT_S = {"us": 1e-6, "ms": 1e-3, "s": 1.0, "m": 60.0, "h": 3600.0}
+
+
+class LaunchError(ProcmemError):
+    """A compose file cannot be run, or a service did not start or become healthy."""
+
+
+def interpolate(text: str, env: Mapping[str, str]) -> str:
+    """Compose interpolation: ``$VAR``, ``${VAR}``, ``${VAR:-default}``, ``${VAR-default}``,
+    ``${VAR:?error}``, ``${VAR?error}``, ``${VAR:+alt}``, ``${VAR+alt}`` and ``$$`` for a literal $."""
+
+    def sub(m: re.Match[str]) -> str:
+        if m["escaped"]:
+            return "$"
+        name = m["braced"] or m["named"]
+        value, op, arg = env.get(name), m["op"], m["arg"] or ""
+        unset = value is None or (op is not None and op.startswith(":") and value == "")
+        if op is None:
+            return value or ""
+        if op.endswith("-"):
+            return interpolate(arg, env) if unset else str(value)
+        if op.endswith("?"):
+            if unset:
+                raise LaunchError(f"required variable {name} is missing a value: {interpolate(arg, env)}")
+            return str(value)
+        return "" if unset else interpolate(arg, env)
+
+    return _VAR.sub(sub, text)
+
+
+def _interpolate_tree(node: Any, env: Mapping[str, str]) -> Any:
+    if isinstance(node, str):
+        return interpolate(node, env)
+    if isinstance(node, list):
+        return [_interpolate_tree(v, env) for v in node]
+    if isinstance(node, dict):
+        return {k: _interpolate_tree(v, env) for k, v in node.items()}
+    return node
+
+
+def duration_s(value: str | float | int | None, default_s: float) -> float:
+    """A compose duration (``1m30s``, ``500ms``, ``10s`` or a number of seconds) in seconds."""
+    if value is None:
+        return default_s
+    if isinstance(value, int | float):
+        return float(value)
+    parts = _DURATION.findall(value)
+    if not parts or "".join(n + u for n, u in parts) != value.replace(" ", ""):
+        raise ConfigError("duration", value, "use e.g. 500ms, 10s or 1m30s")
+    return sum(float(n) * _UNIT_S[u] for n, u in parts)
+
+
+def _argv(value: str | list[str] | None) -> list[str]:
+    """``command``/``entrypoint``: a list is exec'd as is, a string is split like a shell would."""
+    if value is None:
+        return []
+    return shlex.split(value) if isinstance(value, str) else [str(v) for v in value]
+
+
+def _env_map(value: list[str] | dict[str, Any] | None, host: Mapping[str, str]) -> dict[str, str]:
+    """``environment`` as a list (``K=V`` or ``K``) or a map; a bare/empty key takes the host's value."""
+    if value is None:
+        return {}
+    pairs = (
+        [(k, v) for k, v in value.items()]
+        if isinstance(value, dict)
+        else [tuple(item.split("=", 1)) if "=" in item else (item, None) for item in value]
+    )
+    out: dict[str, str] = {}
+    for k, v in pairs:
+        if v is None:
+            if k in host:
+                out[k] = host[k]
+        else:
+            out[k] = str(v).lower() if isinstance(v, bool) else str(v)
+    return out
+
+
+def _env_files(value: Any, base: Path) -> dict[str, str]:
+    """``env_file``: KEY=VALUE lines (``#`` comments); entries may be ``{path, required}``."""
+    entries = [value] if isinstance(value, str | dict) else list(value or [])
+    out: dict[str, str] = {}
+    for entry in entries:
+        path, required = (
+            (entry["path"], entry.get("required", True)) if isinstance(entry, dict) else (entry, True)
+        )
+        file = base / path
+        if not file.exists():
+            if required:
+                raise LaunchError(f"env_file {file} does not exist")
+            continue
+        for line in file.read_text().splitlines():
+            line = line.strip()
+            if line and not line.startswith("#") and "=" in line:
+                k, v = line.split("=", 1)
+                out[k.strip()] = v.strip().strip("'\"")
+    return out
+
+
+@dataclass(frozen=True)
+class Healthcheck:
+    """``procmem health NAME`` checks become a liveliness-token lookup; other tests are run as commands."""
+
+    alive: str | None
+    """The service whose token ``procmem/<namespace>/alive/<alive>`` means healthy."""
+    namespace: str
+    argv: tuple[str, ...]
+    """Any other test, exec'd until it exits 0 (``CMD-SHELL`` runs through ``/bin/sh -c``)."""
+    interval_s: float
+    timeout_s: float
+
+    @classmethod
+    def parse(cls, spec: dict[str, Any] | None, env: Mapping[str, str]) -> Healthcheck | None:
+        if not spec or spec.get("disable") in (True, "true"):
+            return None
+        test = spec.get("test")
+        argv = ["CMD-SHELL", test] if isinstance(test, str) else [str(t) for t in test or []]
+        if not argv or argv[0] == "NONE":
+            return None
+        argv = ["/bin/sh", "-c", " ".join(argv[1:])] if argv[0] == "CMD-SHELL" else argv[1:]
+        words = argv[2].split() if argv[:2] == ["/bin/sh", "-c"] else argv
+        alive = words[2] if len(words) >= 3 and words[:2] == ["procmem", "health"] else None
+        return cls(
+            alive=alive,
+            namespace=env.get("PROCMEM_NAMESPACE") or "default",
+            argv=tuple(argv),
+            interval_s=duration_s(spec.get("start_interval"), 0.5),
+            timeout_s=duration_s(spec.get("timeout"), 30.0),
+        )
+
+
+@dataclass(frozen=True)
+class Restart:
+    """``restart``: ``no``, ``always``, ``unless-stopped`` (same as always here) or ``on-failure[:N]``."""
+
+    policy: str = "no"
+    max_retries: int | None = None
+
+    @classmethod
+    def parse(cls, value: str | None) -> Restart:
+        text = str(value or "no")
+        policy, _, count = text.partition(":")
+        if policy not in ("no", "always", "unless-stopped", "on-failure") or (count and not count.isdigit()):
+            raise ConfigError("restart", text, "use no, always, unless-stopped or on-failure[:N]")
+        return cls(policy, int(count) if count else None)
+
+    def wants(self, exit_code: int, restarts: int) -> bool:
+        """Whether a process that exited with ``exit_code`` after ``restarts`` restarts runs again."""
+        if self.policy == "no" or (self.max_retries is not None and restarts >= self.max_retries):
+            return False
+        return self.policy != "on-failure" or exit_code != 0
+
+
+@dataclass(frozen=True)
+class ServiceSpec:
+    """One compose service, resolved for a local run."""
+
+    name: str
+    argv: tuple[str, ...]
+    environment: dict[str, str]
+    working_dir: Path
+    depends_on: dict[str, str]
+    """Dependency name -> condition."""
+    healthcheck: Healthcheck | None
+    restart: Restart
+    stop_signal: signal.Signals
+    stop_grace_s: float
+
+
+@dataclass(frozen=True)
+class Project:
+    """A compose file's services in start order, plus where the launcher watches health."""
+
+    path: Path
+    services: dict[str, ServiceSpec]
+    connect: tuple[str, ...]
+    order: tuple[str, ...] = field(default=())
+
+    def selection(self, names: list[str] | None) -> list[str]:
+        """``names`` plus everything they depend on, in start order (all services when None)."""
+        if not names:
+            return list(self.order)
+        unknown = sorted(set(names) - set(self.services))
+        if unknown:
+            raise LaunchError(f"no such service: {', '.join(unknown)} (have {', '.join(self.order)})")
+        wanted: set[str] = set()
+        todo = list(names)
+        while todo:
+            name = todo.pop()
+            if name not in wanted:
+                wanted.add(name)
+                todo.extend(self.services[name].depends_on)
+        return [n for n in self.order if n in wanted]
+
+
+def _start_order(services: dict[str, ServiceSpec]) -> tuple[str, ...]:
+    """Dependencies first; ties keep file order. A cycle or an unknown dependency is an error."""
+    order: list[str] = []
+    state: dict[str, str] = {}
+
+    def visit(name: str, path: tuple[str, ...]) -> None:
+        if state.get(name) == "done":
+            return
+        if state.get(name) == "visiting":
+            raise LaunchError(f"dependency cycle: {' -> '.join((*path, name))}")
+        state[name] = "visiting"
+        for dep in services[name].depends_on:
+            if dep not in services:
+                raise LaunchError(f"service {name} depends on undefined service {dep}")
+            visit(dep, (*path, name))
+        state[name] = "done"
+        order.append(name)
+
+    for name in services:
+        visit(name, ())
+    return tuple(order)
+
+
+def _depends_on(value: list[str] | dict[str, Any] | None, name: str) -> dict[str, str]:
+    if isinstance(value, list):
+        return dict.fromkeys(value, "service_started")
+    out = {}
+    for dep, spec in (value or {}).items():
+        condition = spec.get("condition", "service_started")
+        if condition not in CONDITIONS:
+            raise ConfigError(f"{name}.depends_on.{dep}.condition", condition, f"use one of {CONDITIONS}")
+        out[dep] = condition
+    return out
+
+
+def _service(
+    name: str, raw: dict[str, Any], local_env: dict[str, str], base: Path, host: Mapping[str, str]
+) -> ServiceSpec:
+    override = raw.get(EXTENSION) or {}
+    merged = {**raw, **{k: v for k, v in override.items() if k != "environment"}}
+    env = {
+        **_env_files(merged.get("env_file"), base),
+        **_env_map(merged.get("environment"), host),
+        **local_env,
+        **_env_map(override.get("environment"), host),
+    }
+    argv = _argv(merged.get("entrypoint")) + _argv(merged.get("command"))
+    if not argv:
+        raise LaunchError(f"service {name} has no command (procmem up cannot run an image's default)")
+    stop_name = str(merged.get("stop_signal", "SIGTERM")).upper()
+    try:
+        stop_signal = signal.Signals[stop_name if stop_name.startswith("SIG") else f"SIG{stop_name}"]
+    except KeyError:
+        raise ConfigError(f"{name}.stop_signal", stop_name, "not a signal name") from None
+    return ServiceSpec(
+        name=name,
+        argv=tuple(argv),
+        environment=env,
+        working_dir=(base / merged["working_dir"]) if merged.get("working_dir") else base,
+        depends_on=_depends_on(merged.get("depends_on"), name),
+        healthcheck=Healthcheck.parse(merged.get("healthcheck"), {**host, **env}),
+        restart=Restart.parse(merged.get("restart")),
+        stop_signal=stop_signal,
+        stop_grace_s=duration_s(merged.get("stop_grace_period"), 10.0),
+    )
+
+
+def load_project(path: str | Path, env: Mapping[str, str] | None = None) -> Project:
+    """Read, interpolate (with ``env``, default ``os.environ``) and resolve a compose file."""
+    path = Path(path).resolve()
+    host = dict(os.environ if env is None else env)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise LaunchError(f"cannot read {path}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise LaunchError(f"{path} is not valid YAML: {str(exc).splitlines()[0]}") from None
+    if not isinstance(raw, dict) or not isinstance(raw.get("services"), dict):
+        raise LaunchError(f"{path} has no services")
+    doc = _interpolate_tree(raw, host)
+    local = doc.get(EXTENSION) or {}
+    local_env = _env_map(local.get("environment"), host)
+    services = {
+        name: _service(name, spec or {}, local_env, path.parent, host)
+        for name, spec in doc["services"].items()
+    }
+    for spec in services.values():
+        for dep, condition in spec.depends_on.items():
+            if condition == "service_healthy" and dep in services and services[dep].healthcheck is None:
+                raise LaunchError(
+                    f"service {spec.name} waits for {dep} to be healthy, but {dep} has no healthcheck"
+                )
+    connect = local.get("connect") or host.get("PROCMEM_CONNECT") or "tcp/127.0.0.1:7447"
+    connect_list = connect if isinstance(connect, list) else str(connect).split(",")
+    return Project(path, services, tuple(connect_list), _start_order(services))
