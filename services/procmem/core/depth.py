@@ -1,0 +1,81 @@
+"""Depth hole filling with a joint (cross) bilateral filter guided by the grey image.
+
+OpenCV's headless wheel has no joint bilateral filter, so this is a normalised convolution
+evaluated only at hole pixels: valid depth passes through unchanged, and a hole takes the
+average of its valid neighbours weighted by spatial distance and by grey-level similarity, so
+it is filled from the surface it belongs to rather than from across an edge.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import cv2
+import numpy as np
+
+
+@functools.cache
+def _kernel(radius: int, sigma_space: float, sigma_color: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(dy, dx, spatial weight) per window offset, and the 256-entry colour weight table."""
+    dy, dx = np.mgrid[-radius : radius + 1, -radius : radius + 1]
+    spatial = np.exp(-(dy**2 + dx**2) / (2.0 * sigma_space**2)).astype(np.float32).ravel()
+    color = np.exp(-(np.arange(256, dtype=np.float32) ** 2) / (2.0 * sigma_color**2)).astype(np.float32)
+    return np.stack([dy.ravel(), dx.ravel()]), spatial, color
+
+
+def fill_holes(
+    depth: np.ndarray,
+    grey: np.ndarray,
+    *,
+    radius: int = 2,
+    sigma_space: float = 1.5,
+    sigma_color: float = 12.0,
+) -> np.ndarray:
+    """Fill zero pixels of float ``depth`` (HxW) from valid neighbours of similar grey level.
+
+    Returns a new float32 array; holes with no valid neighbour in the window stay 0.
+    """
+    depth = np.asarray(depth, np.float32)
+    holes = np.flatnonzero(depth.ravel() <= 0)
+    out = depth.copy()
+    if holes.size == 0 or holes.size == depth.size:
+        return out
+    h, w = depth.shape
+    r = radius
+    offsets, spatial, color_lut = _kernel(radius, sigma_space, sigma_color)
+    dpad = cv2.copyMakeBorder(depth, r, r, r, r, cv2.BORDER_CONSTANT, value=0).ravel()
+    gpad = cv2.copyMakeBorder(np.asarray(grey, np.uint8), r, r, r, r, cv2.BORDER_REPLICATE).ravel()
+    wp = w + 2 * r
+    ys, xs = np.divmod(holes, w)
+    centre = (ys + r) * wp + (xs + r)
+    idx = centre[:, None] + (offsets[0] * wp + offsets[1])[None, :]
+    dq = dpad[idx]
+    diff = np.abs(gpad[idx].astype(np.int16) - gpad[centre].astype(np.int16)[:, None])
+    weight = color_lut[diff] * spatial[None, :] * (dq > 0)
+    den = weight.sum(axis=1)
+    num = (weight * dq).sum(axis=1)
+    filled = np.divide(num, den, out=np.zeros_like(num), where=den > 0)
+    out.ravel()[holes] = filled
+    return out
+
+
+def depth_edges(depth: np.ndarray, *, absolute: float = 0.02, relative: float = 0.03) -> np.ndarray:
+    """Boolean mask of the farther pixel of every 4-neighbour pair whose depths jump.
+
+    A jump is larger than ``absolute + relative * z`` metres; marking only the far side cuts an
+    object from the hand or arm in front of it while leaving the front surface whole.
+    """
+    z = np.asarray(depth, np.float32)
+    edges = np.zeros(z.shape, bool)
+    for axis in (0, 1):
+        a = z[:-1, :] if axis == 0 else z[:, :-1]
+        b = z[1:, :] if axis == 0 else z[:, 1:]
+        valid = (a > 0) & (b > 0)
+        jump = valid & (np.abs(a - b) > absolute + relative * np.minimum(a, b))
+        if axis == 0:
+            edges[:-1, :] |= jump & (a > b)
+            edges[1:, :] |= jump & (b > a)
+        else:
+            edges[:, :-1] |= jump & (a > b)
+            edges[:, 1:] |= jump & (b > a)
+    return edges

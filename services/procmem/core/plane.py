@@ -1,0 +1,121 @@
+"""RANSAC table-plane fit on sparse 3-D points, and per-pixel height above that plane.
+
+Hypotheses are drawn in batches and scored together as one matrix product; the loop stops by
+the PCL/Open3D rule k = log(1-p)/log(1-w^3), w the best inlier ratio so far. The winner is refit
+by least squares (smallest eigenvector of the inlier covariance) and oriented so that the camera
+lies on its positive side: heights of things standing on the table are positive.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class Intrinsics:
+    """Pinhole camera: focal lengths and principal point, pixels."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+
+@dataclass(frozen=True, slots=True)
+class Plane:
+    """a*x + b*y + c*z + d = 0 with (a, b, c) unit length and d > 0 (camera above)."""
+
+    normal: np.ndarray
+    d: float
+    inlier_fraction: float
+    iterations: int
+
+    def coefficients(self) -> list[float]:
+        return [float(v) for v in (*self.normal, self.d)]
+
+
+@functools.cache
+def rays(height: int, width: int, intr: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised image coordinates (x/z, y/z) of every pixel, float32 HxW each."""
+    u = (np.arange(width, dtype=np.float32) - intr.cx) / intr.fx
+    v = (np.arange(height, dtype=np.float32) - intr.cy) / intr.fy
+    return np.broadcast_to(u[None, :], (height, width)), np.broadcast_to(v[:, None], (height, width))
+
+
+def sample_points(depth: np.ndarray, intr: Intrinsics, stride: int) -> np.ndarray:
+    """3-D points (N, 3) of the valid pixels on a grid every ``stride`` pixels."""
+    xn, yn = rays(depth.shape[0], depth.shape[1], intr)
+    s = slice(stride // 2, None, stride)
+    z = depth[s, s]
+    ok = z > 0
+    zs = z[ok]
+    return np.stack([xn[s, s][ok] * zs, yn[s, s][ok] * zs, zs], axis=1).astype(np.float64)
+
+
+def _refit(points: np.ndarray) -> tuple[np.ndarray, float]:
+    centre = points.mean(axis=0)
+    cov = np.cov((points - centre).T)
+    normal = np.linalg.eigh(cov)[1][:, 0]
+    d = -float(normal @ centre)
+    if d < 0:
+        normal, d = -normal, -d
+    return normal, d
+
+
+def fit_plane(
+    points: np.ndarray,
+    *,
+    threshold: float = 0.01,
+    probability: float = 0.999,
+    batch: int = 25,
+    max_iterations: int = 1000,
+    min_points: int = 30,
+    min_inlier_fraction: float = 0.15,
+    seed: int = 0,
+) -> Plane | None:
+    """The dominant plane of ``points`` (N, 3), or None when too few points support one."""
+    n = len(points)
+    if n < max(min_points, 3):
+        return None
+    rng = np.random.default_rng(seed)
+    best_count, best = 0, None
+    iterations, needed = 0, float(max_iterations)
+    while iterations < min(needed, max_iterations):
+        tri = points[rng.integers(0, n, size=(batch, 3))]
+        normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        norms = np.linalg.norm(normals, axis=1)
+        ok = norms > 1e-9
+        normals = normals[ok] / norms[ok, None]
+        d = -np.einsum("ij,ij->i", normals, tri[ok, 0])
+        iterations += batch
+        if not len(normals):
+            continue
+        counts = (np.abs(points @ normals.T + d) < threshold).sum(axis=0)
+        k = int(np.argmax(counts))
+        if counts[k] > best_count:
+            best_count, best = int(counts[k]), (normals[k], float(d[k]))
+            w = best_count / n
+            needed = math.log(1 - probability) / math.log(1 - w**3) if w < 1 else 0.0
+    if best is None:
+        return None
+    normal, d = best
+    for _ in range(2):
+        inliers = np.abs(points @ normal + d) < threshold
+        if inliers.sum() < 3:
+            return None
+        normal, d = _refit(points[inliers])
+    fraction = float((np.abs(points @ normal + d) < threshold).mean())
+    if fraction < min_inlier_fraction:
+        return None
+    return Plane(normal=normal, d=d, inlier_fraction=fraction, iterations=iterations)
+
+
+def heights(depth: np.ndarray, plane: Plane, intr: Intrinsics) -> np.ndarray:
+    """Signed distance of every pixel's 3-D point from the plane (metres; 0 where depth is 0)."""
+    xn, yn = rays(depth.shape[0], depth.shape[1], intr)
+    a, b, c = (float(v) for v in plane.normal)
+    return (depth * (a * xn + b * yn + c) + np.float32(plane.d) * (depth > 0)).astype(np.float32)

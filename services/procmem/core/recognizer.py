@@ -1,0 +1,122 @@
+"""Hypotheses -> Observation: object labels, the hand's action and the acted-on object.
+
+Objects: SIFT at the patch centre, one-vs-rest linear SVMs over the object classes. Action: the
+hand's SIFT, its kinematics from ``ActionTracker`` and the one-hot class of the object it acts
+on, one-vs-rest linear SVMs over the actions and idle. No hand means idle with no target.
+Per-stream state (the tracker) is keyed by ``frame_id``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from procmem import messages
+from procmem.core.actions import EXTRA, FEATURE_VERSION, ActionTracker, select_target
+from procmem.core.classifiers import LinearOvR
+from procmem.core.descriptors import DIM, PATCH, sift_at_centre
+
+
+@dataclass(frozen=True, slots=True)
+class PerceptionModel:
+    """The two classifiers and the feature layout they were trained on."""
+
+    objects: LinearOvR
+    actions: LinearOvR
+    feature_version: int = FEATURE_VERSION
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "feature_version": np.asarray(self.feature_version),
+            **self.objects.to_arrays("objects"),
+            **self.actions.to_arrays("actions"),
+        }
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> PerceptionModel:
+        version = int(arrays["feature_version"])
+        model = cls(
+            LinearOvR.from_arrays(arrays, "objects"), LinearOvR.from_arrays(arrays, "actions"), version
+        )
+        if version != FEATURE_VERSION:
+            raise ValueError(f"feature version {version}, this code computes version {FEATURE_VERSION}")
+        n_obj, n_act = model.objects.coef_.shape[1], model.actions.coef_.shape[1]
+        if n_obj != DIM or n_act != action_dim(len(model.objects.classes_)):
+            raise ValueError(f"weights of {n_obj}/{n_act} features do not fit feature version {version}")
+        return model
+
+
+def action_dim(n_object_classes: int) -> int:
+    """Length of the action feature: hand SIFT, kinematics, target class one-hot."""
+    return DIM + EXTRA + n_object_classes
+
+
+def patches(hyps: list[messages.Hypothesis]) -> np.ndarray:
+    return np.frombuffer(b"".join(h.patch for h in hyps), np.uint8).reshape(-1, PATCH, PATCH)
+
+
+@dataclass(frozen=True, slots=True)
+class FrameFeatures:
+    """What recognition computes from one Hypotheses message, before the action SVM."""
+
+    objects: np.ndarray
+    object_scores: np.ndarray
+    object_labels: list[str]
+    target: int | None
+    action: np.ndarray | None
+
+
+def frame_features(
+    model_objects: LinearOvR, tracker: ActionTracker, hyps: messages.Hypotheses
+) -> FrameFeatures:
+    """Object descriptors and labels, the target, and the action feature (None without a hand)."""
+    hand = hyps.hand
+    desc = sift_at_centre(patches([*hyps.objects, *([hand] if hand is not None else [])]))
+    obj_desc = desc[: len(hyps.objects)]
+    scores = (
+        model_objects.decision_function(obj_desc)
+        if len(obj_desc)
+        else np.zeros((0, len(model_objects.classes_)))
+    )
+    labels = [str(model_objects.classes_[k]) for k in np.argmax(scores, axis=1)] if len(obj_desc) else []
+    target = select_target(hand, hyps.objects) if hand is not None else None
+    kin = tracker.features(hyps, target)
+    action = None
+    if hand is not None and kin is not None:
+        onehot = np.zeros(len(model_objects.classes_))
+        if target is not None:
+            onehot[int(np.argmax(scores[target]))] = 1.0
+        action = np.concatenate([desc[-1], kin, onehot])
+    return FrameFeatures(obj_desc, scores, labels, target, action)
+
+
+class Recognizer:
+    """Stateful per stream; ``observe`` turns each Hypotheses into an Observation."""
+
+    def __init__(self, model: PerceptionModel) -> None:
+        self.model = model
+        self._trackers: dict[str, ActionTracker] = {}
+
+    def observe(self, hyps: messages.Hypotheses) -> messages.Observation:
+        tracker = self._trackers.setdefault(hyps.frame_id, ActionTracker())
+        f = frame_features(self.model.objects, tracker, hyps)
+        objects = [
+            messages.ObjectLabel(label=label, score=float(f.object_scores[i].max()), box=list(h.box))
+            for i, (label, h) in enumerate(zip(f.object_labels, hyps.objects, strict=True))
+        ]
+        action, score, target = messages.IDLE, 0.0, None
+        if f.action is not None:
+            values = self.model.actions.decision_function(f.action[None, :])[0]
+            k = int(np.argmax(values))
+            action, score = str(self.model.actions.classes_[k]), float(values[k])
+            target = f.target if action != messages.IDLE else None
+        return messages.Observation(
+            seq=hyps.seq,
+            stamp_ns=hyps.stamp_ns,
+            frame_id=hyps.frame_id,
+            objects=objects,
+            action=action,
+            action_score=score,
+            target=target,
+        )

@@ -1,0 +1,195 @@
+"""One RGB-D frame -> table plane, object hypotheses and the hand (the paper's Section II-A).
+
+Steps: fill depth holes (joint bilateral, ``depth``), fit the table plane on every 8th pixel
+(every 16th at 640x480, ``plane``), keep pixels standing above the plane inside the table's image
+region, find the hand as the largest skin region (``skin``), and cut the hand and every depth
+discontinuity out of the above-plane mask before splitting it into connected regions. Only the
+hand blob is removed, never all skin-coloured pixels, so reddish objects survive; the
+discontinuity cut separates an object from an arm in front of it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from procmem import messages
+from procmem.core.depth import depth_edges, fill_holes
+from procmem.core.plane import Intrinsics, Plane, fit_plane, heights, rays, sample_points
+from procmem.core.skin import SkinHistogram, largest_blob, skin_rule
+from procmem.errors import SchemaError
+from procmem.frames import bgr_of, frame_arrays
+
+PATCH = 32
+"""Side of the grey patch every hypothesis carries (the paper reshapes boxes to 32x32)."""
+
+
+@dataclass(frozen=True, slots=True)
+class SegmentParams:
+    """Thresholds in metres and pixel areas at 320x240 (areas scale with the image area)."""
+
+    stride: int = 8
+    plane_threshold: float = 0.01
+    min_height: float = 0.015
+    max_height: float = 0.6
+    min_area: int = 60
+    hand_min_area: int = 150
+    hand_margin: int = 2
+    fill_radius: int = 2
+
+
+@dataclass(frozen=True, slots=True)
+class Region:
+    """A hypothesis in array form; ``mask`` is its boolean mask inside ``box``."""
+
+    box: list[int]
+    area: int
+    centroid: list[float]
+    height: float
+    angle: float
+    patch: np.ndarray
+    mask: np.ndarray
+
+
+@dataclass(slots=True)
+class Segmentation:
+    """Everything ``segment`` found; ``above`` and ``skin`` are kept for overlays."""
+
+    status: messages.HypothesesStatus
+    plane: Plane | None = None
+    objects: list[Region] = field(default_factory=list)
+    hand: Region | None = None
+    above: np.ndarray | None = None
+
+
+def _angle(mask: np.ndarray) -> float:
+    """Major-axis orientation in degrees in [-90, 90), x to the right, y down."""
+    m = cv2.moments(mask.astype(np.uint8), binaryImage=True)
+    theta = 0.5 * np.degrees(np.arctan2(2.0 * m["mu11"], m["mu20"] - m["mu02"]))
+    return float(theta - 180.0 if theta >= 90.0 else theta)
+
+
+def _region(
+    mask: np.ndarray,
+    box: list[int],
+    area: int,
+    depth: np.ndarray,
+    h: np.ndarray,
+    grey: np.ndarray,
+    intr: Intrinsics,
+) -> Region:
+    x, y, w, hh = box
+    sl = (slice(y, y + hh), slice(x, x + w))
+    m = mask[sl]
+    z = depth[sl][m]
+    valid = z > 0
+    xn, yn = rays(depth.shape[0], depth.shape[1], intr)
+    if valid.any():
+        zs = z[valid]
+        centroid = [
+            float((xn[sl][m][valid] * zs).mean()),
+            float((yn[sl][m][valid] * zs).mean()),
+            float(zs.mean()),
+        ]
+        top = float(h[sl][m][valid].max())
+    else:
+        centroid, top = [0.0, 0.0, 0.0], 0.0
+    patch = cv2.resize(grey[sl], (PATCH, PATCH), interpolation=cv2.INTER_AREA)
+    return Region(box=box, area=area, centroid=centroid, height=top, angle=_angle(m), patch=patch, mask=m)
+
+
+def _table_region(plane: Plane, h: np.ndarray, threshold: float) -> np.ndarray:
+    """Image region of the table: the convex hull of its inlier pixels."""
+    ys, xs = np.nonzero(np.abs(h[::4, ::4]) < threshold)
+    hull = np.zeros(h.shape, np.uint8)
+    if len(xs) >= 3:
+        pts = np.stack([xs * 4, ys * 4], axis=1).astype(np.int32)
+        cv2.fillConvexPoly(hull, cv2.convexHull(pts), 1)
+    return hull.astype(bool)
+
+
+def segment(
+    bgr: np.ndarray,
+    depth_m: np.ndarray,
+    intr: Intrinsics,
+    params: SegmentParams = SegmentParams(),
+    skin: SkinHistogram | None = None,
+) -> Segmentation:
+    """Segment one frame; ``depth_m`` is float32 metres with 0 for no return."""
+    if not (depth_m > 0).any():
+        return Segmentation(status="no_depth")
+    height, width = depth_m.shape
+    scale = max(1, round(width / 320))
+    grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+    depth = fill_holes(depth_m, grey, radius=params.fill_radius)
+    plane = fit_plane(sample_points(depth, intr, params.stride * scale), threshold=params.plane_threshold)
+    if plane is None:
+        return Segmentation(status="no_plane")
+    h = heights(depth, plane, intr)
+    above = (h > params.min_height) & (h < params.max_height)
+    above &= _table_region(plane, h, 2 * params.plane_threshold)
+    cut = depth_edges(depth)
+    area_scale = scale * scale
+    skin_mask = skin.mask(bgr) if skin is not None else skin_rule(bgr)
+    skin_mask[cut] = 0
+    blob = largest_blob(skin_mask, min_area=params.hand_min_area * area_scale)
+    hand = None
+    if blob is not None:
+        hand = _region(blob.mask, blob.box, blob.area, depth, h, grey, intr)
+        k = 2 * params.hand_margin * scale + 1
+        cut |= cv2.dilate(blob.mask.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
+    mask = (above & ~cut).astype(np.uint8)
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1]
+    objects = [
+        _region(labels == k, [int(v) for v in stats[k, :4]], int(stats[k, 4]), depth, h, grey, intr)
+        for k in order
+        if stats[k, cv2.CC_STAT_AREA] >= params.min_area * area_scale
+    ]
+    return Segmentation(status="ok", plane=plane, objects=objects, hand=hand, above=above)
+
+
+def _hypothesis(r: Region) -> messages.Hypothesis:
+    return messages.Hypothesis(
+        box=r.box,
+        area=r.area,
+        centroid=r.centroid,
+        height=r.height,
+        angle=r.angle,
+        patch=np.ascontiguousarray(r.patch, np.uint8).tobytes(),
+    )
+
+
+def segment_frame(
+    frame: messages.Frame, params: SegmentParams = SegmentParams(), skin: SkinHistogram | None = None
+) -> tuple[messages.Hypotheses, Segmentation]:
+    """A Frame's Hypotheses message (and the arrays behind it); bad frames get a status, not an error."""
+    try:
+        color, depth_raw = frame_arrays(frame)
+    except SchemaError:
+        seg = Segmentation(status="size_mismatch")
+    else:
+        depth_m = depth_raw.astype(np.float32) * np.float32(1.0 / frame.depth_scale)
+        seg = segment(
+            np.ascontiguousarray(bgr_of(frame, color)),
+            depth_m,
+            Intrinsics(frame.fx, frame.fy, frame.cx, frame.cy),
+            params,
+            skin,
+        )
+    msg = messages.Hypotheses(
+        seq=frame.seq,
+        stamp_ns=frame.stamp_ns,
+        frame_id=frame.frame_id,
+        width=frame.width,
+        height=frame.height,
+        status=seg.status,
+        plane=seg.plane.coefficients() if seg.plane is not None else None,
+        inlier_fraction=seg.plane.inlier_fraction if seg.plane is not None else 0.0,
+        objects=[_hypothesis(r) for r in seg.objects],
+        hand=_hypothesis(seg.hand) if seg.hand is not None else None,
+    )
+    return msg, seg

@@ -1,0 +1,49 @@
+"""Small synthetic RGB-D scenes with known answers, shared by the perception tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from procmem.core.plane import Intrinsics
+
+QVGA = Intrinsics(fx=285.17, fy=285.17, cx=159.5, cy=119.5)
+SKIN_BGR = (120, 150, 210)
+"""A skin tone inside the YCrCb box (Cr ~ 170, Cb ~ 100)."""
+
+
+def plane_depth(
+    normal: np.ndarray, d: float, shape: tuple[int, int] = (240, 320), intr: Intrinsics = QVGA
+) -> np.ndarray:
+    """Depth (metres) of the plane n.X + d = 0 seen through the pinhole camera."""
+    h, w = shape
+    xn = (np.arange(w) - intr.cx) / intr.fx
+    yn = (np.arange(h) - intr.cy) / intr.fy
+    denom = normal[0] * xn[None, :] + normal[1] * yn[:, None] + normal[2]
+    return (-d / denom).astype(np.float32)
+
+
+def tilted_normal(degrees: float = 40.0) -> np.ndarray:
+    """A table normal pointing up and towards a camera tilted down by ``degrees``."""
+    t = np.radians(degrees)
+    return np.array([0.0, -np.sin(t), -np.cos(t)])
+
+
+def table_scene(seed: int = 0) -> tuple[np.ndarray, np.ndarray, dict[str, list[int]]]:
+    """A grey textured table 0.8 m away, two boxes standing on it and a skin hand touching one.
+
+    Returns (bgr, depth metres, boxes by name). Boxes are fronto-parallel slabs 6-8 cm closer
+    than the table; the hand touches the right box at the same depth.
+    """
+    rng = np.random.default_rng(seed)
+    n = tilted_normal()
+    depth = plane_depth(n, 0.8)
+    bgr = np.clip(rng.normal(110, 8, (240, 320, 3)), 0, 255).astype(np.uint8)
+    boxes = {"left": [60, 100, 40, 50], "right": [180, 90, 50, 60], "hand": [230, 100, 70, 30]}
+    for name, (x, y, w, h) in boxes.items():
+        z = depth[y + h - 1, x : x + w].mean() - (0.06 if name == "left" else 0.08)
+        depth[y : y + h, x : x + w] = z
+        color = SKIN_BGR if name == "hand" else ((40, 160, 40) if name == "left" else (200, 60, 30))
+        bgr[y : y + h, x : x + w] = color
+        if name != "hand":  # texture, so patches are not flat
+            bgr[y : y + h : 6, x : x + w] = 20
+    return bgr, depth, boxes

@@ -1,0 +1,46 @@
+import numpy as np
+
+from procmem.core.depth import depth_edges, fill_holes
+
+
+def test_hole_is_filled_from_the_side_of_the_same_colour():
+    depth = np.full((9, 12), 1.0, np.float32)
+    depth[:, 6:] = 2.0
+    grey = np.zeros((9, 12), np.uint8)
+    grey[:, 6:] = 200
+    depth[4, 5] = 0.0  # hole on the dark, near side, next to the far bright side
+    depth[4, 6] = 0.0  # hole on the bright, far side
+    out = fill_holes(depth, grey, radius=2)
+    assert out[4, 5] == np.float32(1.0)
+    assert abs(out[4, 6] - 2.0) < 1e-6
+
+
+def test_valid_depth_is_unchanged_and_isolated_holes_stay_holes():
+    rng = np.random.default_rng(1)
+    depth = rng.uniform(0.5, 1.5, (20, 20)).astype(np.float32)
+    depth[::3, ::4] = 0.0
+    depth[15:20, 15:20] = 0.0  # a 5x5 hole: its centre has no valid pixel within radius 2
+    grey = rng.integers(0, 255, (20, 20), dtype=np.uint8)
+    out = fill_holes(depth, grey, radius=2)
+    valid = depth > 0
+    assert np.array_equal(out[valid], depth[valid])
+    assert out[17, 17] == 0.0 and out[19, 19] == 0.0
+    filled = ~valid
+    filled[15:20, 15:20] = False
+    assert (out[filled] > 0).all()
+    assert out[filled].min() >= depth[valid].min() and out[filled].max() <= depth[valid].max()
+
+
+def test_hole_value_is_the_weighted_mean_of_valid_neighbours():
+    depth = np.array([[1.0, 0.0, 3.0]], np.float32)
+    out = fill_holes(depth, np.zeros((1, 3), np.uint8), radius=1)
+    assert abs(out[0, 1] - 2.0) < 1e-6  # equal distance and colour: plain mean
+
+
+def test_depth_edges_mark_the_far_side_only():
+    depth = np.full((4, 6), 0.6, np.float32)
+    depth[:, 3:] = 1.0
+    edges = depth_edges(depth)
+    assert edges[:, 3].all() and not edges[:, 2].any()
+    assert edges.sum() == 4
+    assert not depth_edges(np.full((4, 6), 0.8, np.float32)).any()

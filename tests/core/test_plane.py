@@ -1,0 +1,44 @@
+import numpy as np
+
+from procmem.core.plane import fit_plane, heights, sample_points
+from tests.core.scenes import QVGA, plane_depth, tilted_normal
+
+
+def test_recovers_a_known_plane_with_outliers():
+    normal = tilted_normal(35.0)
+    depth = plane_depth(normal, 0.75)
+    rng = np.random.default_rng(3)
+    depth += rng.normal(0, 0.002, depth.shape).astype(np.float32)
+    depth[60:140, 100:200] -= 0.1  # a 10 cm slab standing on the table: outliers
+    pts = sample_points(depth, QVGA, 8)
+    assert len(pts) == 30 * 40
+    plane = fit_plane(pts, threshold=0.01)
+    assert plane is not None
+    assert np.degrees(np.arccos(min(1.0, abs(plane.normal @ normal)))) < 0.5
+    assert plane.normal @ normal > 0 and abs(plane.d - 0.75) < 0.003
+    assert 0.75 < plane.inlier_fraction < 0.95
+
+
+def test_heights_above_the_plane_are_positive_towards_the_camera():
+    normal = tilted_normal(40.0)
+    depth = plane_depth(normal, 0.8)
+    plane = fit_plane(sample_points(depth, QVGA, 8))
+    assert plane is not None
+    above = depth * 0.9  # 10 % closer to the camera along each ray
+    h_table, h_above = heights(depth, plane, QVGA), heights(above, plane, QVGA)
+    assert np.abs(h_table).max() < 1e-4
+    assert (h_above > 0).all()
+    assert abs(h_above[120, 160] - 0.1 * 0.8) < 1e-3  # 0.1 * d at any pixel, by similar triangles
+
+
+def test_no_plane_in_too_few_or_scattered_points():
+    assert fit_plane(np.zeros((10, 3))) is None
+    rng = np.random.default_rng(0)
+    assert fit_plane(rng.uniform(-1, 1, (500, 3)), threshold=0.005) is None
+
+
+def test_same_points_same_plane():
+    depth = plane_depth(tilted_normal(), 0.8)
+    pts = sample_points(depth, QVGA, 8)
+    a, b = fit_plane(pts), fit_plane(pts)
+    assert a is not None and b is not None and a.coefficients() == b.coefficients()

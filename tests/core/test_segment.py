@@ -1,0 +1,94 @@
+import dataclasses
+
+import numpy as np
+
+from procmem.core.segment import SegmentParams, segment, segment_frame
+from procmem.frames import make_frame
+from tests.core.scenes import QVGA, table_scene
+from tests.validate import validate_message
+
+
+def _iou(a, b):
+    w = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
+    h = min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1])
+    inter = max(w, 0) * max(h, 0)
+    return inter / (a[2] * a[3] + b[2] * b[3] - inter)
+
+
+def test_objects_and_hand_of_a_known_scene_with_holes():
+    bgr, depth, boxes = table_scene()
+    depth.ravel()[::37] = 0.0  # ~3 % holes
+    seg = segment(bgr, depth, QVGA)
+    assert seg.status == "ok" and seg.plane is not None
+    assert abs(seg.plane.d - 0.8) < 0.005
+    assert len(seg.objects) == 2
+    right, left = seg.objects  # largest first
+    assert _iou(right.box, boxes["right"]) > 0.9 and _iou(left.box, boxes["left"]) > 0.9
+    # the hand touches the right box: it must not eat it, nor be eaten by it
+    assert right.area > 0.9 * boxes["right"][2] * boxes["right"][3]
+    assert seg.hand is not None and _iou(seg.hand.box, boxes["hand"]) > 0.9
+    assert 0.05 < left.height < 0.2 and left.patch.shape == (32, 32)
+    assert abs(left.centroid[2] - depth[100:150, 60:100][depth[100:150, 60:100] > 0].mean()) < 0.01
+
+
+def test_bad_frames_get_a_status_not_an_exception():
+    bgr, depth, _ = table_scene()
+    blank = make_frame(
+        seq=0,
+        stamp_ns=1,
+        bgr=bgr,
+        depth=np.zeros(depth.shape, np.uint16),
+        depth_scale=1000.0,
+        fx=QVGA.fx,
+        fy=QVGA.fy,
+        cx=QVGA.cx,
+        cy=QVGA.cy,
+    )
+    msg, _ = segment_frame(blank)
+    assert msg.status == "no_depth" and msg.objects == [] and msg.hand is None
+    rng = np.random.default_rng(0)
+    noise = make_frame(
+        seq=1,
+        stamp_ns=1,
+        bgr=bgr,
+        depth=rng.integers(300, 3000, depth.shape).astype(np.uint16),
+        depth_scale=1000.0,
+        fx=QVGA.fx,
+        fy=QVGA.fy,
+        cx=QVGA.cx,
+        cy=QVGA.cy,
+    )
+    assert segment_frame(noise, SegmentParams(plane_threshold=0.002))[0].status == "no_plane"
+    good = make_frame(
+        seq=2,
+        stamp_ns=1,
+        bgr=bgr,
+        depth=(depth * 1000).astype(np.uint16),
+        depth_scale=1000.0,
+        fx=QVGA.fx,
+        fy=QVGA.fy,
+        cx=QVGA.cx,
+        cy=QVGA.cy,
+    )
+    short = dataclasses.replace(good, depth=good.depth[:-2])
+    assert segment_frame(short)[0].status == "size_mismatch"
+    msg, _ = segment_frame(good)
+    assert msg.status == "ok" and len(msg.objects) == 2 and msg.hand is not None
+    for m in (msg, segment_frame(blank)[0]):
+        validate_message(m)
+
+
+def test_rgb_and_bgr_frames_agree_and_output_is_deterministic():
+    bgr, depth, _ = table_scene()
+    kw = dict(
+        depth=(depth * 1000).astype(np.uint16),
+        depth_scale=1000.0,
+        fx=QVGA.fx,
+        fy=QVGA.fy,
+        cx=QVGA.cx,
+        cy=QVGA.cy,
+    )
+    a = segment_frame(make_frame(seq=0, stamp_ns=1, bgr=bgr, **kw))[0]
+    rgb = make_frame(seq=0, stamp_ns=1, bgr=bgr[..., ::-1], **kw)
+    rgb = dataclasses.replace(rgb, color_encoding="rgb8")
+    assert segment_frame(rgb)[0] == a == segment_frame(make_frame(seq=0, stamp_ns=1, bgr=bgr, **kw))[0]

@@ -1,0 +1,36 @@
+import numpy as np
+
+from procmem.core.skin import SkinHistogram, largest_blob, lut_index, rule_predict, skin_rule
+from tests.core.scenes import SKIN_BGR
+
+
+def test_rule_on_known_colours():
+    pixels = np.array([SKIN_BGR, (255, 0, 0), (0, 255, 0), (128, 128, 128), (0, 0, 0)], np.uint8)
+    assert rule_predict(pixels).tolist() == [True, False, False, False, False]
+
+
+def test_largest_blob_is_the_known_hand_not_the_small_reddish_patch():
+    img = np.full((60, 80, 3), 90, np.uint8)
+    img[10:40, 5:35] = SKIN_BGR  # the hand: 900 px
+    img[45:55, 60:72] = SKIN_BGR  # a skin-coloured object: 120 px
+    blob = largest_blob(skin_rule(img), min_area=50)
+    assert blob is not None
+    assert blob.box == [5, 10, 30, 30] and blob.area == 900
+    assert not blob.mask[45:55, 60:72].any()
+    assert largest_blob(skin_rule(img), min_area=1000) is None
+    assert largest_blob(np.zeros((10, 10), np.uint8), min_area=1) is None
+
+
+def test_histogram_learns_a_known_colour_split():
+    rng = np.random.default_rng(0)
+    skin = np.clip(rng.normal(SKIN_BGR, 6, (2000, 3)), 0, 255).astype(np.uint8)
+    other = rng.integers(0, 256, (6000, 3), dtype=np.uint8)
+    model = SkinHistogram().fit(np.vstack([skin, other]), np.r_[np.ones(2000, bool), np.zeros(6000, bool)])
+    assert model.predict(np.array([SKIN_BGR], np.uint8)).tolist() == [True]
+    assert not model.predict(np.array([(255, 0, 0), (10, 200, 10)], np.uint8)).any()
+    assert model.mask(np.full((2, 2, 3), SKIN_BGR, np.uint8)).tolist() == [[255, 255], [255, 255]]
+
+
+def test_lut_index_is_rgb_major():
+    assert lut_index(np.array([[0, 0, 255]], np.uint8)).tolist() == [31 << 10]
+    assert lut_index(np.array([[255, 0, 0]], np.uint8)).tolist() == [31]
