@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import pytest
 
-from procmem.core.voting import ExecutionVoter, Label, Segment, vote_sequences
+from procmem.core.voting import (
+    ExecutionVoter,
+    Label,
+    Segment,
+    edit_score,
+    f1_counts,
+    f1_score,
+    vote_sequences,
+)
 from procmem.tasks import TASKS
 
 WATER = list(TASKS["water-flower"])
@@ -160,3 +168,27 @@ def test_invalid_parameters_raise() -> None:
         ExecutionVoter(window=0)
     with pytest.raises(ValueError):
         ExecutionVoter(min_frames=0)
+
+
+def test_edit_score_is_one_minus_normalised_levenshtein() -> None:
+    assert edit_score(WATER, WATER) == 1.0
+    assert edit_score([], []) == 1.0
+    assert edit_score(WATER[:3], WATER) == pytest.approx(0.75)  # one deletion
+    assert edit_score([POT_GRASP, CUP_TILT, POT_TILT, POT_PUT], WATER) == pytest.approx(0.75)  # substitution
+    assert edit_score([*WATER, CUP_TILT, CUP_TILT], WATER) == pytest.approx(1 - 2 / 6)
+    assert edit_score([], WATER) == 0.0
+
+
+def test_f1_counts_match_segments_by_iou_and_label_once() -> None:
+    truth = [(POT_GRASP, 0, 9), (POT_MOVE, 10, 19)]
+    assert f1_counts(truth, truth, 0.5) == (2, 0, 0)
+    shifted = [(POT_GRASP, 0, 5), (POT_MOVE, 6, 19)]  # IoU 0.6 and 0.714
+    assert f1_counts(shifted, truth, 0.5) == (2, 0, 0)
+    assert f1_counts(shifted, truth, 0.65) == (1, 1, 1)
+    wrong = [(POT_GRASP, 0, 9), (CUP_TILT, 10, 19)]
+    assert f1_counts(wrong, truth, 0.1) == (1, 1, 1)
+    split = [(POT_GRASP, 0, 4), (POT_GRASP, 5, 9), (POT_MOVE, 10, 19)]  # the second half is a duplicate
+    assert f1_counts(split, truth, 0.25) == (2, 1, 0)
+    assert f1_score(2, 1, 0) == pytest.approx(0.8)
+    assert f1_score(0, 0, 0) == 1.0
+    assert f1_counts([], truth, 0.1) == (0, 0, 2)

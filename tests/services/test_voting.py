@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import subprocess
 import time
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -240,3 +242,69 @@ def test_the_voting_process_over_the_bus_publishes_each_execution_once_in_order(
     assert (acks[-1].frame_seq, acks[-1].controls, acks[-1].emitted) == (stream[-2][1].seq, 4, len(expected))
     assert proc.returncode == 0, err
     assert "rejected" in err
+
+
+def write_recording(path: Path, runs: list[tuple[Label, int]]) -> None:
+    """A sim-like recording: start mark, GroundTruth per frame from (label, frames) runs, end mark."""
+    from procmem.recording.writer import RecordingWriter
+
+    objects = [
+        messages.TruthObject(label=o, box=[0, 0, 4, 4], mask=b"\xff\xff", visible_fraction=1.0, held=False)
+        for o in SCENE
+    ]
+    seq, step = 0, -1
+    with RecordingWriter(path) as rec:
+        rec.write_message("procmem/default/demo/control", control(0, "start", -1), log_time_ns=1)
+        for label, n in runs:
+            step += label is not None
+            for _ in range(n):
+                stamp = observation(seq, None).stamp_ns
+                truth = messages.GroundTruth(
+                    seq=seq,
+                    stamp_ns=stamp,
+                    objects=objects,
+                    hand_box=[1, 1, 2, 2],
+                    object=label[0] if label else None,
+                    action=label[1] if label else messages.IDLE,
+                    execution=step if label else -1,
+                )
+                rec.write_message("procmem/default/truth", truth, log_time_ns=stamp)
+                seq += 1
+        rec.write_message("procmem/default/demo/control", control(1, "end", seq - 1), log_time_ns=stamp + 1)
+
+
+def eval_json(*args: str) -> dict[str, Any]:
+    done = subprocess.run(
+        procmem_cmd("eval", "executions", "--json", *args), capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
+    return dict(json.loads(done.stdout))
+
+
+def test_eval_executions_scores_recordings_against_their_truth(tmp_path: Path) -> None:
+    write_recording(tmp_path / "a-clean.mcap", [(None, 8), *((s, 12) for s in WATER), (None, 8)])
+    # a real 2-frame execution is below the minimum: voting drops it, so the sequence is not exact
+    short = [(None, 8), (WATER[0], 12), (("bottle", "tilt"), 2), (WATER[1], 12), (None, 8)]
+    write_recording(tmp_path / "b-short.mcap", short)
+    report = eval_json("--recordings", str(tmp_path / "*.mcap"))
+    clean, blip = report["recordings"]
+    assert clean["exact"] and clean["edit"] == 1.0 and clean["marks_in_order"]
+    assert [tuple(s[0]) for s in clean["truth"]] == WATER
+    assert clean["executions"] == clean["truth"]
+    assert not blip["exact"] and blip["edit"] == pytest.approx(2 / 3)
+    assert blip["f1_counts"]["0.5"] == [2, 0, 1]
+    summary = report["summary"]
+    assert (summary["recordings"], summary["exact"], summary["exact_fraction"]) == (2, 1, 0.5)
+    assert summary["f1@50"] == pytest.approx(2 * 6 / (2 * 6 + 0 + 1))
+    flipped = eval_json("--recordings", str(tmp_path / "a-*.mcap"), "--flip", "0.1", "--seed", "3")
+    assert flipped == eval_json("--recordings", str(tmp_path / "a-*.mcap"), "--flip", "0.1", "--seed", "3")
+    assert flipped["summary"]["exact"] == 1 and min(flipped["recordings"][0]["vote_share"]) < 1.0
+
+
+def test_eval_executions_errors_are_one_line(tmp_path: Path) -> None:
+    for args in (["--recordings", str(tmp_path / "none-*.mcap")], ["--recordings", "x", "--flip", "2"]):
+        done = subprocess.run(
+            procmem_cmd("eval", "executions", *args), capture_output=True, text=True, timeout=60
+        )
+        assert done.returncode == 1
+        assert done.stderr.startswith("procmem: error:") and len(done.stderr.strip().splitlines()) == 1

@@ -193,3 +193,47 @@ class ExecutionVoter:
         for f in self._pending:
             self._open.add(*f)
         self._pending = []
+
+
+Interval = tuple[Pair, int, int]
+"""A labelled segment for scoring: (label, first frame seq, last frame seq), inclusive."""
+
+
+def edit_score(predicted: Sequence[Pair], truth: Sequence[Pair]) -> float:
+    """Segmental edit score (Lea et al., CVPR 2017): 1 - Levenshtein / max length, in [0, 1]."""
+    if not predicted and not truth:
+        return 1.0
+    row = list(range(len(truth) + 1))
+    for i, p in enumerate(predicted, 1):
+        prev, row[0] = row[0], i
+        for j, t in enumerate(truth, 1):
+            prev, row[j] = row[j], min(row[j] + 1, row[j - 1] + 1, prev + (p != t))
+    return 1.0 - row[-1] / max(len(predicted), len(truth))
+
+
+def f1_counts(
+    predicted: Sequence[Interval], truth: Sequence[Interval], overlap: float
+) -> tuple[int, int, int]:
+    """(tp, fp, fn) of F1@overlap (Lea et al.; as MS-TCN computes it): each predicted segment is a
+    true positive if its best-IoU true segment of the same label reaches ``overlap`` and is unmatched."""
+    hit = [False] * len(truth)
+    tp = fp = 0
+    for label, first, last in predicted:
+        ious = [
+            max(0, min(last, b) - max(first, a) + 1) / (max(last, b) - min(first, a) + 1)
+            if lab == label
+            else 0.0
+            for lab, a, b in truth
+        ]
+        best = max(range(len(ious)), key=ious.__getitem__, default=None)
+        if best is not None and ious[best] >= overlap and not hit[best]:
+            tp += 1
+            hit[best] = True
+        else:
+            fp += 1
+    return tp, fp, len(truth) - sum(hit)
+
+
+def f1_score(tp: int, fp: int, fn: int) -> float:
+    """F1 from summed counts (1.0 when there is nothing to find and nothing was found)."""
+    return 1.0 if tp + fp + fn == 0 else 2 * tp / (2 * tp + fp + fn)
