@@ -6,6 +6,7 @@ Examples::
     procmem run capture --source mcap:recordings/train/water-flower-1.mcap
     procmem run capture --source tum:tests/fixtures/tum --fps 5
     procmem run capture --source realsense --qos deterministic
+    procmem run capture --source mcap:recordings/cue/pour-bottle-cue2.mcap --loop   # endless camera
 
 Capture paces by the monotonic clock against absolute deadlines (item k is due at start +
 offset k, so lateness never accumulates into drift). A frame whose successor is already due when
@@ -81,12 +82,39 @@ class _Lookahead:
         return None
 
 
+def looped(source: Source, loop: bool) -> Iterator[Item]:
+    """The source's items; with ``loop``, again and again, each pass one frame gap after the last."""
+    base = 0
+    while True:
+        last = gap = 0
+        previous: int | None = None
+        count = 0
+        for item in source.items():
+            count += 1
+            if item.offset_ns is None:
+                yield item
+                continue
+            if item.kind == "frame":
+                gap = item.offset_ns - previous if previous is not None else gap
+                previous = item.offset_ns
+            last = item.offset_ns
+            yield dataclasses.replace(item, offset_ns=base + item.offset_ns)
+        if not loop or count == 0:
+            return
+        base += last + max(gap, 1)
+
+
 def stream(
-    source: Source, publish: Publish, stop: threading.Event, report_s: float = REPORT_S
+    source: Source,
+    publish: Publish,
+    stop: threading.Event,
+    report_s: float = REPORT_S,
+    *,
+    loop: bool = False,
 ) -> CaptureStats:
     """Publish ``source``'s items on their deadlines until it ends or ``stop`` is set."""
     stats = CaptureStats()
-    items = _Lookahead(iter(source.items()))
+    items = _Lookahead(looped(source, loop))
     t0, epoch0 = time.monotonic_ns(), time.time_ns()
     next_report = t0 + int(report_s * 1e9)
     last_frame = -1
@@ -133,7 +161,12 @@ def stream(
 
 
 def run(
-    cfg: bus.BusConfig, source: Source, stop: threading.Event, report_s: float = REPORT_S
+    cfg: bus.BusConfig,
+    source: Source,
+    stop: threading.Event,
+    report_s: float = REPORT_S,
+    *,
+    loop: bool = False,
 ) -> CaptureStats:
     """Hold the capture liveliness token and stream ``source`` onto the bus."""
     with bus.Bus(cfg, "capture") as b:
@@ -147,7 +180,7 @@ def run(
             cfg.namespace,
             cfg.qos,
         )
-        stats = stream(source, b.publish, stop, report_s)
+        stats = stream(source, b.publish, stop, report_s, loop=loop)
     log.info("capture: stopped after %s", stats.line())
     return stats
 
@@ -169,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--fps", type=float, help="frame rate (default 30; mcap: the recorded timing unless given)"
     )
+    parser.add_argument("--loop", action="store_true", help="start a finite source again when it ends")
     parser.add_argument("--report-s", type=float, default=REPORT_S, help="seconds between progress lines")
     args = parser.parse_args(argv)
     import cv2
@@ -179,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
         cfg = bus_config(args)
         source = open_source(args.source, args.fps)
         try:
-            run(cfg, source, stop, args.report_s)
+            run(cfg, source, stop, args.report_s, loop=args.loop)
         finally:
             source.close()
     except ProcmemError as exc:

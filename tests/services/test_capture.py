@@ -238,3 +238,21 @@ def test_capture_defaults_to_live_qos_unless_told_otherwise(monkeypatch: pytest.
     monkeypatch.setenv("PROCMEM_QOS", "deterministic")
     assert capture.bus_config(parser.parse_args([])).qos == "deterministic"
     assert capture.bus_config(parser.parse_args(["--qos", "live"])).qos == "live"
+
+
+def test_loop_replays_a_finite_source_as_one_endless_camera(tmp_path: Path) -> None:
+    source = McapSource(str(write_demo(tmp_path / "demo.mcap", 5, 200.0)))
+    stop = threading.Event()
+    out: list[Any] = []
+
+    def publish(topic: keys.Topic, msg: Any) -> None:
+        out.append(msg)
+        if sum(isinstance(m, Frame) for m in out) == 12:
+            stop.set()
+
+    capture.stream(source, publish, stop, loop=True)
+    frames = [m for m in out if isinstance(m, Frame)]
+    assert [f.seq for f in frames] == list(range(12))
+    assert [int(frame_arrays(f)[0][0, 0, 0]) for f in frames] == [0, 1, 2, 3, 4] * 2 + [0, 1]
+    marks = [(m.seq, m.command, m.frame_seq) for m in out if isinstance(m, DemoControl)]
+    assert marks == [(0, "start", -1), (1, "end", 4), (2, "start", 4), (3, "end", 9), (4, "start", 9)]
