@@ -92,6 +92,11 @@ class RecordingWriter:
             sequence=getattr(msg, "seq", 0) & 0xFFFFFFFF,
         )
 
+    def flush(self) -> None:
+        """Close the chunk in progress and push it to disk: a crash after this loses nothing before it."""
+        if not self._finished:
+            self._writer.flush()
+
     def finish(self) -> None:
         """Write the summary and close the file; safe to call twice."""
         if self._finished:

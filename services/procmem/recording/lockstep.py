@@ -1,0 +1,160 @@
+"""Credit-based flow control for lockstep replay, driven only by the pipeline's acks.
+
+The replayer publishes frame n+W only once the terminal service's Ack says ``frame_seq >=
+seq(frame n)``; at the end of each file it waits for the last frame and, when the terminal
+counts marks, for every DemoControl it published. There are no sleeps: waits end when an ack
+arrives. The stall timeout is only a deadlock guard (a service died or rejected a frame).
+"""
+
+from __future__ import annotations
+
+import collections
+import threading
+import time
+from collections.abc import Callable
+
+from procmem import codec, keys
+from procmem.bus import Bus
+from procmem.errors import SchemaError, TransportError
+from procmem.messages import Ack, ReplyError
+
+PIPELINE_DOWNSTREAM_FIRST = ("memory", "voting", "recognition", "segmentation")
+COUNTS_CONTROLS = ("memory", "voting")
+"""Services whose acks carry ``controls`` by the protocol (used until an ack says otherwise)."""
+STOP_CHECK_S = 0.25
+"""How often a wait looks at the stop event (Ctrl-C); it never decides anything about acks."""
+
+
+class Stopped(Exception):
+    """The replay was asked to stop while it waited for an ack."""
+
+
+def terminal_service(bus: Bus, ack_from: str | None) -> str:
+    """The service whose acks gate the replay: ``ack_from``, or the most downstream alive one."""
+    alive = bus.alive_services()
+    if ack_from is not None:
+        if ack_from not in alive:
+            raise TransportError(
+                f"lockstep: --ack-from {ack_from} is not alive in namespace {bus.cfg.namespace} "
+                f"(alive: {', '.join(sorted(alive)) or 'none'})"
+            )
+        return ack_from
+    for name in PIPELINE_DOWNSTREAM_FIRST:
+        if name in alive:
+            return name
+    raise TransportError(
+        f"lockstep: none of {', '.join(PIPELINE_DOWNSTREAM_FIRST)} is alive in namespace "
+        f"{bus.cfg.namespace}; start the pipeline first or pass --ack-from SERVICE"
+    )
+
+
+class AckGate:
+    """The terminal service's acks as they arrive, and waits on them with a deadlock guard."""
+
+    def __init__(self, bus: Bus, service: str, stall_timeout_s: float, stop: threading.Event) -> None:
+        self.service, self.stall_timeout_s, self.stop = service, stall_timeout_s, stop
+        self._cond = threading.Condition()
+        self._acks = 0
+        self._last: Ack | None = None
+        self._mark = 0
+        key = keys.ack_key(bus.cfg.namespace, service)
+        session = bus.session
+        assert session is not None, "bus is not open"
+        self._sub = session.declare_subscriber(
+            key, lambda s: self._on_ack(s.payload.to_bytes(), str(s.encoding))
+        )
+        baseline = self._baseline(bus, key)
+        self.base_controls = (baseline.controls or 0) if baseline is not None else 0
+        known = baseline.controls is not None if baseline is not None else None
+        self.counts_controls = service in COUNTS_CONTROLS if known is None else known
+        self.controls_sent = 0
+        self._file_controls = 0
+        self._pending: collections.deque[int] = collections.deque()
+        self._last_frame = -1
+
+    def _baseline(self, bus: Bus, key: str) -> Ack | None:
+        """The terminal's last Ack before this replay (a ReplyError means none yet)."""
+        session = bus.session
+        assert session is not None
+        for reply in session.get(key, timeout=5.0):
+            if reply.ok is None:
+                continue
+            msg = codec.decode(reply.ok.payload.to_bytes(), str(reply.ok.encoding))
+            if isinstance(msg, Ack):
+                return msg
+            if isinstance(msg, ReplyError):
+                return None
+        raise TransportError(f"lockstep: {self.service} does not answer on {key}; is it a procmem service?")
+
+    def _on_ack(self, payload: bytes, encoding: str) -> None:
+        try:
+            ack = codec.decode(payload, encoding, expected=Ack)
+        except SchemaError:
+            return
+        with self._cond:
+            self._acks += 1
+            self._last = ack
+            if ack.controls is not None:
+                self.counts_controls = True
+            self._cond.notify_all()
+
+    def close(self) -> None:
+        self._sub.undeclare()
+
+    def new_stream(self) -> None:
+        """A new file begins: only acks from now on speak about its frames (seq restarts)."""
+        with self._cond:
+            self._mark = self._acks
+        self._pending.clear()
+        self._last_frame = -1
+        self._file_controls = 0
+
+    def _watermark(self) -> int:
+        return self._last.frame_seq if self._last is not None and self._acks > self._mark else -1
+
+    def _controls(self) -> int:
+        return (self._last.controls or 0) if self._last is not None else 0
+
+    def _wait(self, done: Callable[[], bool], what: str) -> None:
+        with self._cond:
+            seen, since = self._acks, time.monotonic()
+            while not done():
+                if self.stop.is_set():
+                    raise Stopped
+                self._cond.wait(STOP_CHECK_S)
+                if self._acks != seen:
+                    seen, since = self._acks, time.monotonic()
+                elif time.monotonic() - since >= self.stall_timeout_s and not done():
+                    last = self._last
+                    raise TransportError(
+                        f"lockstep: no ack from {self.service} for {self.stall_timeout_s:g} s while waiting "
+                        f"for {what} (last ack: frame_seq={last.frame_seq if last else 'none'}, "
+                        f"controls={last.controls if last else 'none'}); did {self.service} stop or "
+                        "reject that frame?"
+                    )
+
+    def _reached(self, seq: int) -> Callable[[], bool]:
+        return lambda: self._watermark() >= seq
+
+    def before_frame(self, seq: int, window: int) -> None:
+        """Block until frame ``seq`` may be published (at most ``window`` frames unacknowledged)."""
+        while len(self._pending) >= window:
+            oldest = self._pending[0]
+            self._wait(self._reached(oldest), f"frame {oldest}")
+            while self._pending and self._pending[0] <= self._watermark():
+                self._pending.popleft()
+        self._pending.append(seq)
+        self._last_frame = seq
+
+    def sent_control(self) -> None:
+        self.controls_sent += 1
+        self._file_controls += 1
+
+    def drain(self) -> None:
+        """Block until the terminal has finished every frame and mark published so far."""
+        last = self._last_frame
+        if last >= 0:
+            self._wait(self._reached(last), f"the last frame ({last})")
+        if self.counts_controls and self._file_controls:
+            target = self.base_controls + self.controls_sent
+            self._wait(lambda: self._controls() >= target, f"demonstration mark {target} to be handled")

@@ -1,0 +1,134 @@
+"""Record bus traffic into MCAP: the exact bytes of every procmem-encoded sample, per key.
+
+Zenoh callbacks only stamp and queue a sample; one writer loop appends them in arrival order,
+so log times never decrease and the file's order is its log-time order. The writer closes a
+chunk at least every ``flush_every_s`` seconds: a recorder killed mid-run leaves every sample
+up to its last flush readable. Samples that are not procmem messages are skipped and counted.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import queue
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from procmem import codec, keys, messages
+from procmem.bus import Bus
+from procmem.errors import SchemaError
+from procmem.recording.writer import RecordingWriter
+
+log = logging.getLogger(__name__)
+
+FLUSH_EVERY_S = 0.5
+
+
+@dataclass
+class RecordStats:
+    """What a recording run wrote, per key, and what it skipped."""
+
+    path: Path
+    seconds: float = 0.0
+    counts: collections.Counter[str] = field(default_factory=collections.Counter)
+    bytes: collections.Counter[str] = field(default_factory=collections.Counter)
+    skipped: collections.Counter[str] = field(default_factory=collections.Counter)
+
+    @property
+    def messages(self) -> int:
+        return sum(self.counts.values())
+
+
+def resolve_exprs(exprs: list[str] | None, namespace: str) -> list[str]:
+    """Absolute key expressions: ``procmem/...`` as given, anything else under the namespace."""
+    if not exprs:
+        return [f"{keys.ROOT}/{namespace}/**"]
+    return [e if e.startswith(f"{keys.ROOT}/") else f"{keys.ROOT}/{namespace}/{e}" for e in exprs]
+
+
+def is_procmem(encoding: str) -> bool:
+    """Does the sample carry a procmem message encoding of a known type?"""
+    try:
+        name, _major = codec.parse_encoding(encoding)
+    except SchemaError:
+        return False
+    return name in messages.BY_SCHEMA
+
+
+def record(
+    bus: Bus,
+    path: str | Path,
+    stop: threading.Event,
+    key_exprs: list[str] | None = None,
+    duration_s: float | None = None,
+    flush_every_s: float = FLUSH_EVERY_S,
+) -> RecordStats:
+    """Record until ``stop`` is set or ``duration_s`` has passed; the file is always finished.
+
+    Without ``key_exprs`` everything under ``procmem/<ns>/`` is recorded except the lockstep
+    acks (``ack/**``: protocol traffic, which a replay must not republish).
+    """
+    import zenoh
+
+    exprs = resolve_exprs(key_exprs, bus.cfg.namespace)
+    ack_prefix = f"{keys.ROOT}/{bus.cfg.namespace}/ack/"
+    samples: queue.SimpleQueue[tuple[str, bytes, str, int]] = queue.SimpleQueue()
+
+    def listener(sample: zenoh.Sample) -> None:
+        samples.put((str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), time.time_ns()))
+
+    stats = RecordStats(Path(path))
+    with RecordingWriter(path) as writer:
+        writer.flush()  # the header reaches the disk at once: an early crash leaves an MCAP file
+        session = bus.session
+        assert session is not None, "bus is not open"
+        subscribers = [session.declare_subscriber(e, listener) for e in exprs]
+        bus.alive()
+        log.info("recording %s to %s", ", ".join(exprs), path)
+        began = time.monotonic()
+        deadline = None if duration_s is None else began + duration_s
+        last_flush, last_ns = began, 0
+        sequences: collections.Counter[str] = collections.Counter()
+        try:
+            while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
+                try:
+                    item = samples.get(timeout=0.05)
+                except queue.Empty:
+                    item = None
+                if item is not None:
+                    last_ns = _write(writer, stats, sequences, item, last_ns, ack_prefix, key_exprs)
+                if time.monotonic() - last_flush >= flush_every_s:
+                    writer.flush()
+                    last_flush = time.monotonic()
+        finally:
+            for sub in subscribers:
+                sub.undeclare()
+            while not samples.empty():  # what arrived before the undeclare is kept
+                last_ns = _write(writer, stats, sequences, samples.get(), last_ns, ack_prefix, key_exprs)
+            stats.seconds = time.monotonic() - began
+    return stats
+
+
+def _write(
+    writer: RecordingWriter,
+    stats: RecordStats,
+    sequences: collections.Counter[str],
+    item: tuple[str, bytes, str, int],
+    last_ns: int,
+    ack_prefix: str,
+    explicit: list[str] | None,
+) -> int:
+    key, payload, encoding, received_ns = item
+    if not is_procmem(encoding) or (not explicit and key.startswith(ack_prefix)):
+        stats.skipped[key] += 1
+        if stats.skipped[key] == 1:
+            log.info("skipping %s (%s): not recorded; counting further ones", key, encoding or "no encoding")
+        return last_ns
+    log_ns = max(received_ns, last_ns)
+    writer.write(key, payload, encoding, log_time_ns=log_ns, publish_time_ns=log_ns, sequence=sequences[key])
+    sequences[key] += 1
+    stats.counts[key] += 1
+    stats.bytes[key] += len(payload)
+    return log_ns

@@ -1,0 +1,216 @@
+"""Replay MCAP recordings onto the bus: recorded timing, as fast as possible, or in lockstep.
+
+Keys are republished byte for byte. Namespaces: a recorded key ``procmem/<recorded-ns>/<suffix>``
+is published as ``procmem/<target-ns>/<suffix>`` (the bus's namespace), then ``remap`` rules
+(``FROM=TO`` key prefixes, relative ones under ``procmem/<target-ns>/``) apply; keys outside
+``procmem/`` keep their name. Files play one after another; in lockstep each is drained (the
+pipeline has finished with all of it) before the next starts, since frame seqs restart per file.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from procmem import codec, keys
+from procmem.bus import Bus
+from procmem.errors import ConfigError, ProcmemError, RecordingError
+from procmem.messages import Frame
+from procmem.recording.lockstep import AckGate, Stopped, terminal_service
+from procmem.recording.reader import RecordedMessage, Recording, open_recording
+
+STALL_TIMEOUT_S = 60.0
+
+
+@dataclass(frozen=True, slots=True)
+class ReplayOptions:
+    """The knobs of ``procmem replay`` (see ``docs/recording.md`` for the ros2 bag equivalents)."""
+
+    rate: float = 1.0
+    loop: bool = False
+    start_s: float | None = None
+    end_s: float | None = None
+    keys: tuple[str, ...] = ()
+    remap: tuple[tuple[str, str], ...] = ()
+    lockstep: bool = False
+    window: int = 1
+    ack_from: str | None = None
+    stall_timeout_s: float = STALL_TIMEOUT_S
+    allow_truncated: bool = False
+
+    def check(self) -> None:
+        if self.rate < 0:
+            raise ConfigError("--rate", self.rate, "must be >= 0 (0 = as fast as possible)")
+        if self.window < 1:
+            raise ConfigError("--window", self.window, "must be >= 1")
+        if self.start_s is not None and self.start_s < 0:
+            raise ConfigError("--start", self.start_s, "must be >= 0")
+        if self.start_s is not None and self.end_s is not None and self.end_s < self.start_s:
+            raise ConfigError("--end", self.end_s, f"is before --start {self.start_s}")
+
+
+@dataclass
+class ReplayStats:
+    """What a replay published."""
+
+    messages: int = 0
+    bytes: int = 0
+    seconds: float = 0.0
+    frames: int = 0
+    controls: int = 0
+    passes: int = 0
+    terminal: str | None = None
+    per_key: dict[str, int] = field(default_factory=dict)
+
+
+def parse_remap(text: str) -> tuple[str, str]:
+    """``FROM=TO`` -> (FROM, TO), both key prefixes without wildcards."""
+    src, sep, dst = text.partition("=")
+    src, dst = src.strip("/"), dst.strip("/")
+    if not sep or not src or not dst or "*" in src + dst:
+        raise ConfigError("--remap", text, "use FROM=TO with plain key prefixes, e.g. frame=camera2/frame")
+    return src, dst
+
+
+class KeyMap:
+    """Recorded key -> published key: namespace first, then the remap rules (first match wins)."""
+
+    def __init__(self, namespace: str, remap: Iterable[tuple[str, str]]) -> None:
+        self.namespace = namespace
+        self.rules = [(self._absolute(s), self._absolute(d)) for s, d in remap]
+        self._cache: dict[str, str] = {}
+
+    def _absolute(self, key: str) -> str:
+        return key if key.startswith(f"{keys.ROOT}/") else f"{keys.ROOT}/{self.namespace}/{key}"
+
+    def __call__(self, recorded: str) -> str:
+        if recorded not in self._cache:
+            parts = recorded.split("/", 2)
+            key = (
+                f"{keys.ROOT}/{self.namespace}/{parts[2]}"
+                if len(parts) == 3 and parts[0] == keys.ROOT
+                else recorded
+            )
+            for src, dst in self.rules:
+                if key == src or key.startswith(src + "/"):
+                    key = dst + key[len(src) :]
+                    break
+            self._cache[recorded] = key
+        return self._cache[recorded]
+
+
+def key_filter(exprs: Iterable[str]) -> list[str] | None:
+    """Recorded-key expressions: relative ones match under any recorded namespace."""
+    out = [e if e.startswith(f"{keys.ROOT}/") else f"{keys.ROOT}/*/{e}" for e in exprs]
+    return out or None
+
+
+def open_all(paths: Iterable[str | Path], allow_truncated: bool) -> list[Recording]:
+    """Open every file before anything is published, so a bad one fails the replay up front."""
+    recs = []
+    for path in paths:
+        rec = open_recording(path)
+        if rec.truncated and not allow_truncated:
+            raise RecordingError(
+                f"{path}: truncated MCAP file (its recorder did not finish it); "
+                "pass --allow-truncated to replay its complete chunks"
+            )
+        recs.append(rec)
+    if not recs:
+        raise ConfigError("FILE", "", "give at least one recording")
+    return recs
+
+
+def replay(
+    bus: Bus,
+    paths: Iterable[str | Path],
+    options: ReplayOptions = ReplayOptions(),
+    stop: threading.Event | None = None,
+) -> ReplayStats:
+    """Publish the recordings on ``bus``; returns when done (or when ``stop`` is set)."""
+    options.check()
+    stop = stop or threading.Event()
+    recs = open_all(paths, options.allow_truncated)
+    keymap = KeyMap(bus.cfg.namespace, options.remap)
+    stats = ReplayStats()
+    gate = None
+    if options.lockstep:
+        stats.terminal = terminal_service(bus, options.ack_from)
+        gate = AckGate(bus, stats.terminal, options.stall_timeout_s, stop)
+    began = time.monotonic()
+    try:
+        while not stop.is_set():
+            for rec in recs:
+                if stop.is_set():
+                    break
+                _play(bus, rec, options, keymap, gate, stats, stop)
+            stats.passes += 1
+            if not options.loop:
+                break
+    except Stopped:
+        pass
+    finally:
+        if gate is not None:
+            gate.close()
+        stats.seconds = time.monotonic() - began
+    return stats
+
+
+def _play(
+    bus: Bus,
+    rec: Recording,
+    options: ReplayOptions,
+    keymap: KeyMap,
+    gate: AckGate | None,
+    stats: ReplayStats,
+    stop: threading.Event,
+) -> None:
+    """One pass over one file."""
+    ns = bus.cfg.namespace
+    frame_key, control_key = keys.FRAME.key(ns), keys.DEMO_CONTROL.key(ns)
+    origin = rec.start_ns or 0
+    lo = None if options.start_s is None else origin + int(options.start_s * 1e9)
+    hi = None if options.end_s is None else origin + int(options.end_s * 1e9)
+    if gate is not None:
+        gate.new_stream()
+    t0: tuple[float, int] | None = None
+    for msg in rec.messages(key_filter(options.keys), lo, hi):
+        if stop.is_set():
+            return
+        key = keymap(msg.key)
+        if gate is not None:
+            if key == frame_key:
+                gate.before_frame(_frame_seq(rec, msg), options.window)
+            elif key == control_key:
+                gate.sent_control()
+        elif options.rate > 0:
+            if t0 is None:
+                t0 = (time.monotonic(), msg.log_time_ns)
+            due = t0[0] + (msg.log_time_ns - t0[1]) / 1e9 / options.rate
+            delay = due - time.monotonic()
+            if delay > 0 and stop.wait(delay):
+                return
+        topic = keys.topic_for_key(key)
+        qos: keys.QosClass = "lossless" if gate is not None or topic is None else topic.qos
+        bus.put(key, msg.payload, msg.encoding, qos)
+        stats.messages += 1
+        stats.bytes += len(msg.payload)
+        stats.frames += key == frame_key
+        stats.controls += key == control_key
+        stats.per_key[key] = stats.per_key.get(key, 0) + 1
+    if gate is not None:
+        gate.drain()
+
+
+def _frame_seq(rec: Recording, msg: RecordedMessage) -> int:
+    """The seq lockstep waits on; a frame that does not decode would never be acknowledged."""
+    try:
+        frame = codec.decode(msg.payload, msg.encoding, expected=Frame)
+    except ProcmemError as exc:
+        raise RecordingError(
+            f"{rec.path}: the frame logged at {msg.log_time_ns} ns is not a valid Frame: {exc}"
+        ) from None
+    return int(frame.seq)
