@@ -27,7 +27,7 @@ def l1(a: np.ndarray) -> np.ndarray:
 
 
 def _per_channel(value: Floats, n: int, name: str) -> np.ndarray:
-    arr = np.full(n, float(value)) if np.isscalar(value) else np.asarray(value, dtype=float)
+    arr = np.full(n, float(value)) if isinstance(value, int | float) else np.asarray(value, dtype=float)
     if arr.shape != (n,):
         raise ValueError(f"{name} needs one value per channel ({n}), got {value!r}")
     return arr
@@ -170,6 +170,17 @@ class FusionART:
             self._norm[k][j] = l1(new)
         return j, False
 
+    def assign(self, node: int, x: Sequence[np.ndarray]) -> None:
+        """Overwrite a committed node's weights with coded sample ``x`` (re-encoding a procedure)."""
+        for k, xk in enumerate(x):
+            self._W[k][node] = xk
+            self._norm[k][node] = l1(np.asarray(xk, dtype=float))
+
+    def norms(self, channel: int) -> np.ndarray:
+        """|w_j| of every committed node on ``channel`` (kept up to date, not recomputed)."""
+        self._ensure()
+        return self._norm[channel]
+
     def _append(self, x: list[np.ndarray]) -> None:
         """Commit a node w = x; rows live in buffers grown by doubling (amortised O(1) commits)."""
         n = self.n_nodes
@@ -203,7 +214,7 @@ class FusionART:
             self._W[k] = np.hstack([w, zeros])
         self._n[k] = n + count
 
-    def delete_inputs(self, channel: int, index: Sequence[int]) -> None:
+    def delete_inputs(self, channel: int, index: Sequence[int] | np.ndarray) -> None:
         """Remove raw inputs ``index`` of a channel from every weight (forgetting prunes F2 nodes)."""
         self._ensure()
         k, n = channel, self._n[channel]
@@ -213,7 +224,7 @@ class FusionART:
         self._norm[k] = l1(self._W[k])
         self._n[k] = n - len(idx)
 
-    def delete_nodes(self, index: Sequence[int]) -> None:
+    def delete_nodes(self, index: Sequence[int] | np.ndarray) -> None:
         """Remove committed nodes (later nodes move down)."""
         self._ensure()
         idx = np.asarray(index, dtype=np.int64)
