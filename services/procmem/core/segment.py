@@ -55,13 +55,14 @@ class Region:
 
 @dataclass(slots=True)
 class Segmentation:
-    """Everything ``segment`` found; ``above`` and ``skin`` are kept for overlays."""
+    """Everything ``segment`` found; per-pixel ``heights`` and the ``above`` mask are kept for overlays."""
 
     status: messages.HypothesesStatus
     plane: Plane | None = None
     objects: list[Region] = field(default_factory=list)
     hand: Region | None = None
     above: np.ndarray | None = None
+    heights: np.ndarray | None = None
 
 
 def _angle(mask: np.ndarray) -> float:
@@ -133,7 +134,7 @@ def segment(
     cut = depth_edges(depth)
     area_scale = scale * scale
     skin_mask = skin.mask(bgr) if skin is not None else skin_rule(bgr)
-    skin_mask[cut] = 0
+    skin_mask[cut | ~(h > params.min_height)] = 0  # a hand is above the table; wooden tabletops are not
     blob = largest_blob(skin_mask, min_area=params.hand_min_area * area_scale)
     hand = None
     if blob is not None:
@@ -149,7 +150,7 @@ def segment(
         for k in order
         if stats[k, cv2.CC_STAT_AREA] >= params.min_area * area_scale
     ]
-    return Segmentation(status="ok", plane=plane, objects=objects, hand=hand, above=above)
+    return Segmentation(status="ok", plane=plane, objects=objects, hand=hand, above=above, heights=h)
 
 
 def _hypothesis(r: Region) -> messages.Hypothesis:
