@@ -124,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
 
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for frames in args.frames:
         path = Path(frames)
         if not path.exists():
