@@ -18,7 +18,7 @@ x-procmem:
 x-environment: &environment
   PROCMEM_NAMESPACE: ${PROCMEM_NAMESPACE:-default}
   PROCMEM_CONNECT: tcp/router:7447
-  PROCMEM_QOS: ${PROCMEM_QOS:-deterministic}
+  PROCMEM_QOS: ${PROCMEM_QOS:-live}
   PROCMEM_LOG: ${PROCMEM_LOG:-info}
 
 x-healthcheck: &healthcheck

@@ -1,5 +1,7 @@
 """``procmem health SERVICE``: exit 0 if the service's liveliness token is visible, else 1.
 
+It asks (a liveliness get) until the token is seen or ``--timeout`` seconds have passed.
+
 It is compose.yaml's healthcheck (``["CMD", "procmem", "health", "memory"]``) and what
 ``procmem up`` evaluates natively, so Docker and local runs agree on what "healthy" means.
 
@@ -14,6 +16,8 @@ from __future__ import annotations
 
 import argparse
 from typing import Any
+
+RETRY_S = 0.1
 
 
 def register(sub: Any) -> None:
@@ -32,6 +36,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import time
     from dataclasses import replace
 
     from procmem import keys
@@ -41,9 +46,14 @@ def run(args: argparse.Namespace) -> int:
     cfg = bus_config_from_args(args)
     cfg = replace(cfg, connect_timeout_ms=max(1, int(args.timeout * 1000)))
     key = keys.alive_key(cfg.namespace, args.service)
+    deadline = time.monotonic() + args.timeout
     try:
         with Bus(cfg, "health") as bus:
-            alive = args.service in bus.alive_services(timeout_s=args.timeout)
+            # A fresh session can miss a token for a moment (zenoh#2071): ask until the deadline.
+            while not (alive := args.service in bus.alive_services(timeout_s=max(0.1, args.timeout))):
+                if time.monotonic() + RETRY_S > deadline:
+                    break
+                time.sleep(RETRY_S)
     except TransportError as exc:
         print(f"{args.service}: unhealthy ({exc})")
         return 1

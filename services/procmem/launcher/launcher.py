@@ -56,6 +56,7 @@ class Launcher:
         self.procs: dict[str, ServiceProcess] = {}
         self._healthy_pid: dict[str, int] = {}
         self._last_probe: dict[str, float] = {}
+        self._reported_healthy: set[str] = set()
 
     def __enter__(self) -> Launcher:
         try:
@@ -92,6 +93,9 @@ class Launcher:
             if condition == "service_started":
                 return
             if condition == "service_healthy" and self.healthy(name):
+                if name not in self._reported_healthy:
+                    self._reported_healthy.add(name)
+                    self.output.write(f"{name} is healthy")
                 return
             if proc.finished:
                 if condition == "service_completed_successfully" and proc.exit_code == 0:

@@ -1,0 +1,151 @@
+"""compose.yaml as data: interpolation, x-procmem overrides, environment forms, start order."""
+
+from __future__ import annotations
+
+import signal
+from pathlib import Path
+
+import pytest
+
+from procmem.errors import ConfigError
+from procmem.launcher import LaunchError, interpolate, load_project
+from procmem.launcher.model import Restart, duration_s
+
+ENV = {"SET": "value", "EMPTY": ""}
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("${SET}", "value"),
+        ("$SET/x", "value/x"),
+        ("${UNSET}", ""),
+        ("${UNSET:-fallback}", "fallback"),
+        ("${EMPTY:-fallback}", "fallback"),
+        ("${EMPTY-fallback}", ""),
+        ("${UNSET-fallback}", "fallback"),
+        ("${SET:-fallback}", "value"),
+        ("${SET:+alt}", "alt"),
+        ("${EMPTY:+alt}", ""),
+        ("${EMPTY+alt}", "alt"),
+        ("${UNSET:-${SET}}", "value"),
+        ("tcp/127.0.0.1:${PORT:-7447}", "tcp/127.0.0.1:7447"),
+        ("$$SET and $${SET}", "$SET and ${SET}"),
+        ("cost $$5", "cost $5"),
+    ],
+)
+def test_interpolation(text: str, expected: str) -> None:
+    assert interpolate(text, ENV) == expected
+
+
+def test_required_variable() -> None:
+    assert interpolate("${SET:?needed}", ENV) == "value"
+    with pytest.raises(LaunchError, match="UNSET.*set me"):
+        interpolate("${UNSET:?set me}", ENV)
+    with pytest.raises(LaunchError, match="EMPTY"):
+        interpolate("${EMPTY:?x}", ENV)
+    assert interpolate("${EMPTY?x}", ENV) == ""
+
+
+def test_durations_and_restart_policies() -> None:
+    assert duration_s("1m30s", 0) == 90.0
+    assert duration_s("500ms", 0) == 0.5
+    assert duration_s(None, 10.0) == 10.0
+    with pytest.raises(ConfigError):
+        duration_s("ten seconds", 0)
+    on_failure = Restart.parse("on-failure:2")
+    assert [on_failure.wants(1, n) for n in range(3)] == [True, True, False]
+    assert not on_failure.wants(0, 0)
+    assert Restart.parse("always").wants(0, 100)
+    assert not Restart.parse(None).wants(1, 0)
+    with pytest.raises(ConfigError):
+        Restart.parse("sometimes")
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "compose.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_local_overrides_environment_and_commands(tmp_path: Path) -> None:
+    (tmp_path / "common.env").write_text("# comment\nFROM_FILE=1\nSHARED=file\n")
+    path = write(
+        tmp_path,
+        """
+x-procmem:
+  connect: tcp/127.0.0.1:${PORT:-7447}
+  environment: {WHERE: local}
+services:
+  a:
+    image: ignored
+    entrypoint: /bin/echo
+    command: "hello 'big world'"
+    env_file: common.env
+    environment: [SHARED=list, FROM_HOST, MISSING, WHERE=docker]
+    working_dir: sub
+    stop_signal: SIGINT
+    stop_grace_period: 2s
+  b:
+    command: [run, b]
+    environment: {FLAG: true, PATH_ONLY: null}
+    depends_on: [a]
+    x-procmem:
+      command: [run, b, --local]
+      environment: {EXTRA: "1"}
+""",
+    )
+    project = load_project(path, {"FROM_HOST": "host", "PATH_ONLY": "p", "PORT": "9000"})
+    a, b = project.services["a"], project.services["b"]
+    assert a.argv == ("/bin/echo", "hello", "big world")
+    assert a.environment == {"FROM_FILE": "1", "SHARED": "list", "FROM_HOST": "host", "WHERE": "local"}
+    assert a.working_dir == tmp_path / "sub"
+    assert (a.stop_signal, a.stop_grace_s) == (signal.SIGINT, 2.0)
+    assert b.argv == ("run", "b", "--local")
+    assert b.environment == {"FLAG": "true", "PATH_ONLY": "p", "WHERE": "local", "EXTRA": "1"}
+    assert b.depends_on == {"a": "service_started"}
+    assert project.connect == ("tcp/127.0.0.1:9000",)
+
+
+def test_start_order_and_selection(tmp_path: Path) -> None:
+    path = write(
+        tmp_path,
+        """
+services:
+  app: {command: x, depends_on: {db: {condition: service_healthy}, cache: {condition: service_started}}}
+  cache: {command: x}
+  db: {command: x, healthcheck: {test: [CMD, procmem, health, db]}, depends_on: [base]}
+  base: {command: x}
+  lonely: {command: x}
+""",
+    )
+    project = load_project(path, {})
+    assert project.order == ("base", "db", "cache", "app", "lonely")  # depth-first, deps in listed order
+    assert project.selection(["db"]) == ["base", "db"]
+    assert project.selection(None) == list(project.order)
+    assert project.services["db"].healthcheck is not None
+    assert project.services["db"].healthcheck.alive == "db"
+    with pytest.raises(LaunchError, match="no such service: nope"):
+        project.selection(["nope"])
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "services:\n  a: {command: x, depends_on: [b]}\n  b: {command: x, depends_on: [a]}\n",
+            "cycle: a -> b -> a",
+        ),
+        ("services:\n  a: {command: x, depends_on: [zzz]}\n", "undefined service zzz"),
+        (
+            "services:\n  a: {command: x, depends_on: {b: {condition: service_healthy}}}\n  b: {command: x}\n",
+            "b has no healthcheck",
+        ),
+        ("services:\n  a: {image: only}\n", "no command"),
+        ("services: [", "not valid YAML"),
+        ("name: x\n", "has no services"),
+    ],
+)
+def test_bad_compose_files(tmp_path: Path, text: str, message: str) -> None:
+    with pytest.raises(LaunchError, match=message):
+        load_project(write(tmp_path, text), {})
