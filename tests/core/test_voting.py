@@ -192,3 +192,10 @@ def test_f1_counts_match_segments_by_iou_and_label_once() -> None:
     assert f1_score(2, 1, 0) == pytest.approx(0.8)
     assert f1_score(0, 0, 0) == 1.0
     assert f1_counts([], truth, 0.1) == (0, 0, 2)
+
+
+def test_a_window_without_a_majority_keeps_the_previous_label() -> None:
+    # around the flips the 3-frame windows hold three different labels: no evidence of any change
+    stream = frames((POT_GRASP, 6), (CUP_TILT, 1), (BOTTLE_MOVE, 1), (POT_MOVE, 6))
+    got = vote(stream, window=3, min_frames=1)
+    assert [(s.label, s.first_seq, s.last_seq) for s in got] == [(POT_GRASP, 0, 7), (POT_MOVE, 8, 13)]

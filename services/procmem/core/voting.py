@@ -106,8 +106,7 @@ class ExecutionVoter:
     """Streaming frame-level voter: ``push`` each frame's label, get the executions that ended.
 
     Smoothing is a centred window: frame t is labelled by the majority of the ``window`` received
-    frames around it (ties: the label of the previous smoothed frame if tied, else frame t's own,
-    else the earliest), so decisions lag ``(window - 1) // 2`` frames and boundaries do not shift.
+    frames around it; a tie keeps the previous smoothed label (no evidence of a change), so decisions lag ``(window - 1) // 2`` frames and boundaries do not shift.
     A smoothed run shorter than ``min_frames`` is absorbed by the execution in progress.
     ``flush`` ends the stream (a demonstration mark): the open execution is emitted and the windows
     start afresh, so no vote spans a mark.
@@ -158,12 +157,8 @@ class ExecutionVoter:
         counts = collections.Counter(labels)
         best = max(counts.values())
         seq, stamp, raw = self._recent[i]
-        if counts[self._smoothed] == best:
-            smoothed = self._smoothed
-        elif counts[raw] == best:
-            smoothed = raw
-        else:
-            smoothed = next(x for x in labels if counts[x] == best)
+        tied = [x for x in counts if counts[x] == best]
+        smoothed = tied[0] if len(tied) == 1 and tied[0] != self._smoothed else self._smoothed
         self._smoothed = smoothed
         self._next += 1
         while self._next > self._behind:
