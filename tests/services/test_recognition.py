@@ -1,0 +1,89 @@
+import subprocess
+
+import numpy as np
+import pytest
+
+from procmem import keys
+from procmem.errors import ModelError
+from procmem.perception_model import load_model, save_model
+from procmem.recognition import Recognition
+from procmem.segmentation import Segmentation
+from tests.conftest import procmem_cmd
+from tests.services.perception import blank_frame, run_over_bus, scene_frame, tiny_model
+from tests.validate import validate_message
+
+
+def _hypotheses(n=4):
+    seg = Segmentation()
+    frames = [scene_frame(i, shift=2 * i) for i in range(n)]
+    return [seg.handle("frame", f)[0][1] for f in frames] + [seg.handle("frame", blank_frame(n))[0][1]]
+
+
+def test_handle_labels_the_known_objects_and_keeps_per_stream_state():
+    service = Recognition(tiny_model())
+    hyps = _hypotheses()
+    obs = [service.handle("hypotheses", h)[0][1] for h in hyps]
+    for o in obs:
+        validate_message(o)
+    assert [o.label for o in obs[0].objects] == ["right", "left"]  # largest (right) first
+    assert [o.box for o in obs[0].objects] == [h.box for h in hyps[0].objects]
+    assert obs[-1].objects == [] and obs[-1].action == "idle" and obs[-1].target is None
+    assert all(o.action in ("idle", "move") for o in obs)
+    # replaying the stream from seq 0 resets the speed history: same outputs again
+    again = [service.handle("hypotheses", h)[0][1] for h in hyps]
+    assert again == obs
+    assert service.handle("frame", scene_frame(0)) == []
+    assert keys.OBSERVATION in Recognition.outputs
+
+
+def test_model_round_trip_and_clear_errors(tmp_path):
+    model = tiny_model()
+    path = tmp_path / "m.npz"
+    save_model(model, path)
+    loaded = load_model(path)
+    X = np.random.default_rng(0).normal(0, 1, (3, 128))
+    assert np.array_equal(loaded.objects.decision_function(X), model.objects.decision_function(X))
+    with pytest.raises(ModelError, match="does not exist"):
+        load_model(tmp_path / "missing.npz")
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    with pytest.raises(ModelError, match="not a readable npz"):
+        load_model(tmp_path / "bad.npz")
+    arrays = dict(np.load(path))
+    arrays["feature_version"] = np.asarray(99)
+    np.savez(tmp_path / "old.npz", **arrays)
+    with pytest.raises(ModelError, match="feature version 99"):
+        load_model(tmp_path / "old.npz")
+    np.savez(tmp_path / "other.npz", x=np.zeros(3))
+    with pytest.raises(ModelError, match="no array"):
+        load_model(tmp_path / "other.npz")
+
+
+def test_the_recognition_process_over_the_bus(router, bus_cfg, tmp_path):
+    path = tmp_path / "m.npz"
+    save_model(tiny_model(), path)
+    hyps = _hypotheses()
+    service = Recognition(load_model(path))
+    expected = [service.handle("hypotheses", h)[0][1] for h in hyps]
+    got, acks, err, code = run_over_bus(
+        bus_cfg,
+        router.endpoint,
+        "recognition",
+        ["--model", str(path)],
+        [("hypotheses", h) for h in hyps],
+        "observation",
+    )
+    assert got == expected
+    assert [a.frame_seq for a in acks] == [h.seq for h in hyps]
+    assert code == 0, err
+
+
+def test_missing_model_fails_before_going_alive(tmp_path):
+    missing = tmp_path / "none.npz"
+    done = subprocess.run(
+        procmem_cmd("run", "recognition", "--model", str(missing), "-e", "tcp/127.0.0.1:1"),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 1
+    assert done.stderr.strip().splitlines()[-1] == f"procmem: error: model file {missing} does not exist"
