@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from procmem.bus import Bus, bus_config_from_args, stop_on_signals
-    from procmem.recording.replay import ReplayOptions, parse_remap, replay
+    from procmem.recording.replay import ReplayOptions, open_all, parse_remap, replay
 
     options = ReplayOptions(
         rate=args.rate,
@@ -82,12 +82,13 @@ def run(args: argparse.Namespace) -> int:
         allow_truncated=args.allow_truncated,
     )
     options.check()
+    recordings = open_all(args.files, args.allow_truncated)  # bad files fail before connecting
     cfg = bus_config_from_args(args)
     if args.lockstep:
         cfg = dataclasses.replace(cfg, qos="deterministic")
     stop = stop_on_signals()
     with Bus(cfg, "replay") as bus:
-        stats = replay(bus, args.files, options, stop)
+        stats = replay(bus, recordings, options, stop)
     rate = stats.messages / stats.seconds if stats.seconds > 0 else 0.0
     gated = f", lockstep on {stats.terminal} (W={args.window})" if stats.terminal else ""
     print(

@@ -108,11 +108,14 @@ def key_filter(exprs: Iterable[str]) -> list[str] | None:
     return out or None
 
 
-def open_all(paths: Iterable[str | Path], allow_truncated: bool) -> list[Recording]:
+Source = str | Path | Recording
+
+
+def open_all(paths: Iterable[Source], allow_truncated: bool) -> list[Recording]:
     """Open every file before anything is published, so a bad one fails the replay up front."""
     recs = []
     for path in paths:
-        rec = open_recording(path)
+        rec = path if isinstance(path, Recording) else open_recording(path)
         if rec.truncated and not allow_truncated:
             raise RecordingError(
                 f"{path}: truncated MCAP file (its recorder did not finish it); "
@@ -126,7 +129,7 @@ def open_all(paths: Iterable[str | Path], allow_truncated: bool) -> list[Recordi
 
 def replay(
     bus: Bus,
-    paths: Iterable[str | Path],
+    paths: Iterable[Source],
     options: ReplayOptions = ReplayOptions(),
     stop: threading.Event | None = None,
 ) -> ReplayStats:
