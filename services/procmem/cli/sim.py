@@ -1,0 +1,124 @@
+"""``procmem sim``: render a synthetic RGB-D demonstration of one of the paper's tasks into an MCAP file.
+
+The file holds ``procmem/<ns>/frame`` (Frame, bgr8, depth in mm), ``procmem/<ns>/truth``
+(GroundTruth of each frame: objects' boxes and masks, hand box, current execution) and, for the
+tasks, ``procmem/<ns>/demo/control`` marks: ``start``/``end`` around a full demonstration,
+``reset`` before a cue (``--executions K`` < the task's length). ``random`` has no marks.
+Stamps start at a fixed epoch, so the same arguments give a byte-identical file.
+
+Examples::
+
+    procmem sim --list
+    procmem sim --scenario water-flower --seed 1 --fps 15 --out water.mcap
+    procmem sim --scenario toast-bread --seed 11 --fps 15 --executions 2 --out cue.mcap
+    procmem sim --scenario random --seed 3 --fps 15 --distractors 2 --executions 30 --out random.mcap
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from procmem.errors import ConfigError
+
+SIZES = ("320x240", "640x480")
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "sim",
+        help="render a synthetic RGB-D demonstration (with ground truth) into an MCAP file",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    p.add_argument("--scenario", help="water-flower, pour-bottle, sort-toys, toast-bread or random")
+    p.add_argument("--seed", type=int, default=0, help="scene, camera, demonstrator and noise seed")
+    p.add_argument("--out", "-o", type=Path, help="output .mcap file")
+    p.add_argument("--size", default="320x240", choices=SIZES, help="image size (default 320x240)")
+    p.add_argument("--fps", type=float, default=30.0, help="frame rate; motions keep their duration")
+    p.add_argument("--distractors", type=int, default=0, help="extra objects of other classes")
+    p.add_argument("--noise", type=float, default=1.0, help="sensor noise level (0 = ideal images)")
+    p.add_argument(
+        "--colour-noise", type=float, default=1.0, help="colour noise level (0 keeps recordings small)"
+    )
+    p.add_argument(
+        "--executions", type=int, help="tasks: only the first K executions (a cue); random: how many (24)"
+    )
+    p.add_argument("--namespace", default="default", help="key namespace inside the file (default)")
+    p.set_defaults(func=run)
+
+
+def sim_config(args: argparse.Namespace) -> Any:
+    """The SimConfig of the parsed flags (ConfigError on a bad value)."""
+    from procmem.core.sim import SCENARIOS, SimConfig
+
+    if args.scenario not in SCENARIOS:
+        raise ConfigError("scenario", args.scenario, f"use one of {', '.join(SCENARIOS)}")
+    if not args.fps > 0:
+        raise ConfigError("fps", args.fps, "must be positive")
+    if args.distractors < 0 or (args.executions is not None and args.executions < 1):
+        raise ConfigError("count", (args.distractors, args.executions), "distractors >= 0, executions >= 1")
+    if not (args.noise >= 0 and args.colour_noise >= 0):
+        raise ConfigError("noise", (args.noise, args.colour_noise), "must be >= 0")
+    w, h = (int(v) for v in args.size.split("x"))
+    return SimConfig(
+        args.scenario,
+        args.seed,
+        w,
+        h,
+        args.fps,
+        args.distractors,
+        args.noise,
+        args.colour_noise,
+        args.executions,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from procmem.core.sim import SCENARIOS
+
+    if args.list:
+        for name in SCENARIOS:
+            print(name)
+        return 0
+    if args.out is None:
+        raise ConfigError("--out", None, "give the output file")
+    cfg = sim_config(args)
+    n = write_simulation(cfg, args.out, args.namespace)
+    print(
+        f"{args.out}: {n} frames of {cfg.scenario} (seed {cfg.seed}, {cfg.width}x{cfg.height} at {cfg.fps:g} fps)"
+    )
+    return 0
+
+
+def write_simulation(cfg: Any, out: Path, namespace: str = "default") -> int:
+    """Render ``cfg`` into ``out`` (written to a temporary name and renamed, so a failure leaves
+    nothing behind); returns the number of frames."""
+    from procmem import keys
+    from procmem.core.sim import Simulation
+    from procmem.recording.writer import RecordingWriter
+
+    sim = Simulation(cfg)
+    before, after = sim.controls()
+    frame_key, truth_key = keys.FRAME.key(namespace), keys.TRUTH.key(namespace)
+    control_key = keys.DEMO_CONTROL.key(namespace)
+    tmp = out.with_name(f".{out.name}.partial")
+    try:
+        with RecordingWriter(tmp) as writer:
+            for mark in before:
+                writer.write_message(control_key, mark, log_time_ns=mark.stamp_ns)
+            for frame, truth in sim.frames():
+                writer.write_message(frame_key, frame, log_time_ns=frame.stamp_ns)
+                writer.write_message(truth_key, truth, log_time_ns=truth.stamp_ns)
+            for mark in after:
+                writer.write_message(control_key, mark, log_time_ns=mark.stamp_ns)
+        tmp.replace(out)
+    except OSError as exc:
+        from procmem.errors import RecordingError
+
+        raise RecordingError(f"cannot write {out}: {exc.strerror}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+    return len(sim)

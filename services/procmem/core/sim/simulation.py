@@ -1,0 +1,213 @@
+"""One rendered recording: seeded scene, camera, demonstrator and sensor; frames with ground truth.
+
+Everything random comes from ``np.random.default_rng([seed, scenario])`` (scene and script) and
+``[seed, frame]`` (sensor flicker), so the same arguments give the same arrays in any process.
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from procmem.core.sim.arm import Arm
+from procmem.core.sim.camera import Camera
+from procmem.core.sim.objects import CATALOG, LEVER, LEVER_TRAVEL, SKIN_TONES, SLEEVES
+from procmem.core.sim.render import ARM, Instance, Raster, Renderer
+from procmem.core.sim.scenario import SCENARIOS, perform_random, perform_task, random_scene, task_scene
+from procmem.core.sim.script import Script, Step
+from procmem.frames import make_frame
+from procmem.messages import DemoControl, Frame, GroundTruth, TruthObject
+from procmem.tasks import TASKS
+
+EPOCH_NS = 1_767_225_600_000_000_000
+"""Stamp of frame 0 (2026-01-01T00:00:00Z): stamps never depend on the wall clock."""
+FRAME_ID = "sim_camera"
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """The arguments of one recording."""
+
+    scenario: str
+    seed: int = 0
+    width: int = 320
+    height: int = 240
+    fps: float = 30.0
+    distractors: int = 0
+    noise: float = 1.0
+    colour_noise: float = 1.0
+    executions: int | None = None
+    """tasks: render only the first N executions (a cue); random: how many executions (default 24)"""
+
+
+class Simulation:
+    """Builds the scene and the whole script up front; renders frames on demand."""
+
+    def __init__(self, cfg: SimConfig) -> None:
+        if cfg.scenario not in SCENARIOS:
+            raise ValueError(f"unknown scenario {cfg.scenario!r}; known: {', '.join(SCENARIOS)}")
+        self.cfg = cfg
+        rng = np.random.default_rng([cfg.seed, zlib.crc32(cfg.scenario.encode())])
+        pitch = rng.uniform(30.0, 50.0)
+        distance = rng.uniform(0.8, min(1.3, 1.38 - 0.25 * np.cos(np.radians(pitch))))
+        self.camera = Camera.carmine(cfg.width, cfg.height, distance, pitch, rng.uniform(-8.0, 8.0))
+        light = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-0.6, -0.1), 1.0])
+        self.renderer = Renderer(self.camera, light, ambient=rng.uniform(0.4, 0.5))
+        from procmem.core.sim.sensor import Sensor
+
+        self.sensor = Sensor(
+            cfg.width,
+            cfg.height,
+            self.camera.fx,
+            cfg.seed,
+            cfg.noise,
+            cfg.colour_noise,
+            gain=rng.uniform(0.85, 1.15),
+            offset=rng.uniform(-0.03, 0.03),
+            tint=tuple(rng.uniform(0.96, 1.04, 3)),  # type: ignore[arg-type]
+        )
+        tone = rng.uniform(0, len(SKIN_TONES) - 1)
+        lo = int(min(tone, len(SKIN_TONES) - 2))
+        skin = tuple(
+            (1 - (tone - lo)) * np.array(SKIN_TONES[lo]) + (tone - lo) * np.array(SKIN_TONES[lo + 1])
+        )
+        shoulder = np.array([rng.uniform(0.5, 0.6), rng.uniform(-0.45, -0.3), rng.uniform(0.3, 0.4)])
+        self.arm = Arm(rng.uniform(0.88, 1.12), skin, SLEEVES[int(rng.integers(len(SLEEVES)))], shoulder)  # type: ignore[arg-type]
+        rest = np.array([rng.uniform(0.36, 0.44), rng.uniform(-0.22, -0.12), rng.uniform(0.1, 0.16)])
+        if cfg.scenario == "random":
+            objects = random_scene(rng, cfg.distractors)
+            self.script = Script(objects, self.arm, rest, cfg.fps, rng)
+            perform_random(self.script, rng, cfg.executions or 24)
+            self.task: str | None = None
+        else:
+            objects, dest = task_scene(cfg.scenario, rng, cfg.distractors)
+            self.script = Script(objects, self.arm, rest, cfg.fps, rng)
+            n = (
+                len(TASKS[cfg.scenario])
+                if cfg.executions is None
+                else min(cfg.executions, len(TASKS[cfg.scenario]))
+            )
+            perform_task(self.script, cfg.scenario, dest, n)
+            self.task = cfg.scenario
+        self.names = list(objects)
+        self._parts = {n: [(p, _part_rot(p.tilt_y_deg)) for p in CATALOG[n].parts] for n in self.names}
+
+    def __len__(self) -> int:
+        return len(self.script.steps)
+
+    def stamp_ns(self, seq: int) -> int:
+        return EPOCH_NS + round(seq * 1e9 / self.cfg.fps)
+
+    def instances(self, step: Step) -> list[Instance]:
+        out: list[Instance] = []
+        for ident, name in enumerate(self.names, start=1):
+            pos, rot = step.poses[name]
+            for part, prot in self._parts[name]:
+                out.append(
+                    Instance(
+                        ident,
+                        part.kind,
+                        np.asarray(part.size, np.float32),
+                        rot @ prot,
+                        pos + rot @ np.asarray(part.offset),
+                        part.material,
+                    )
+                )
+            if name == "toaster":
+                off = np.asarray(LEVER.offset) - np.array([0.0, 0.0, LEVER_TRAVEL * step.lever])
+                out.append(
+                    Instance(
+                        ident,
+                        LEVER.kind,
+                        np.asarray(LEVER.size, np.float32),
+                        rot,
+                        pos + rot @ off,
+                        LEVER.material,
+                    )
+                )
+        out.extend(self.arm.instances(step.hand_pos, step.hand_rot, step.closure))
+        return out
+
+    def raster(self, seq: int) -> Raster:
+        return self.renderer.render(self.instances(self.script.steps[seq]))
+
+    def images(self, seq: int) -> tuple[np.ndarray, np.ndarray, Raster]:
+        """(BGR uint8, depth uint16 mm, the ideal raster) of frame ``seq``."""
+        r = self.raster(seq)
+        return self.sensor.colour_bgr(r.rgb, seq), self.sensor.depth_mm(r.z, r.cos, seq), r
+
+    def frame(self, seq: int) -> tuple[Frame, GroundTruth]:
+        bgr, depth, r = self.images(seq)
+        cam, stamp = self.camera, self.stamp_ns(seq)
+        frame = make_frame(
+            seq=seq,
+            stamp_ns=stamp,
+            bgr=bgr,
+            depth=depth,
+            depth_scale=1000.0,
+            fx=cam.fx,
+            fy=cam.fy,
+            cx=cam.cx,
+            cy=cam.cy,
+            frame_id=FRAME_ID,
+        )
+        return frame, self.truth(seq, stamp, r)
+
+    def frames(self) -> Iterator[tuple[Frame, GroundTruth]]:
+        for seq in range(len(self)):
+            yield self.frame(seq)
+
+    def truth(self, seq: int, stamp_ns: int, r: Raster) -> GroundTruth:
+        step = self.script.steps[seq]
+        objects = []
+        for ident, name in enumerate(self.names, start=1):
+            vis = r.ids == ident
+            n = int(np.count_nonzero(vis))
+            if n == 0:
+                continue
+            x, y, w, h = cv2.boundingRect(vis.view(np.uint8))
+            whole = int(np.count_nonzero(r.ids_noarm == ident))
+            objects.append(
+                TruthObject(
+                    label=name,
+                    box=[x, y, w, h],
+                    mask=np.packbits(vis[y : y + h, x : x + w]).tobytes(),
+                    visible_fraction=min(1.0, n / max(whole, 1)),
+                    held=step.held == name,
+                )
+            )
+        arm = r.ids == ARM
+        hand_box = list(cv2.boundingRect(arm.view(np.uint8))) if arm.any() else None
+        return GroundTruth(
+            seq=seq,
+            stamp_ns=stamp_ns,
+            objects=objects,
+            hand_box=hand_box,
+            object=step.object,
+            action=step.action,
+            execution=step.execution,
+        )
+
+    def controls(self) -> tuple[list[DemoControl], list[DemoControl]]:
+        """(marks before the first frame, marks after the last): start/end for a full demonstration,
+        reset for a cue, none for ``random``."""
+        if self.task is None:
+            return [], []
+        first = self.stamp_ns(0) - 1
+        last_seq = len(self) - 1
+        if self.cfg.executions is not None and self.cfg.executions < len(TASKS[self.task]):
+            return [DemoControl(seq=0, stamp_ns=first, command="reset", task=self.task, frame_seq=-1)], []
+        start = DemoControl(seq=0, stamp_ns=first, command="start", task=self.task, frame_seq=-1)
+        end = DemoControl(
+            seq=1, stamp_ns=self.stamp_ns(last_seq) + 1, command="end", task=self.task, frame_seq=last_seq
+        )
+        return [start], [end]
+
+
+def _part_rot(tilt_y_deg: float) -> np.ndarray:
+    t = np.radians(tilt_y_deg)
+    return np.array([[np.cos(t), 0.0, np.sin(t)], [0.0, 1.0, 0.0], [-np.sin(t), 0.0, np.cos(t)]])
