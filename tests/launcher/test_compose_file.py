@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
+import subprocess
 
 import jsonschema
 import pytest
@@ -12,7 +14,7 @@ import yaml
 from procmem import keys
 from procmem.cli.run import PROCESSES
 from procmem.launcher import load_project
-from tests.conftest import FIXTURES, ROOT
+from tests.conftest import FIXTURES, ROOT, procmem_cmd
 
 COMPOSE = ROOT / "compose.yaml"
 
@@ -86,3 +88,19 @@ def test_local_run_resolves_to_loopback_and_interpolates_the_source() -> None:
     assert custom.services["router"].argv[-1] == "tcp/127.0.0.1:7500"
     assert custom.services["memory"].healthcheck.namespace == "lab"  # type: ignore[union-attr]
     assert custom.connect == ("tcp/127.0.0.1:7500",)
+
+
+def test_dry_run_prints_the_local_plan() -> None:
+    done = subprocess.run(
+        procmem_cmd("up", "-f", str(COMPOSE), "--dry-run", "voting"),
+        capture_output=True,
+        text=True,
+        timeout=30,
+        env={**os.environ, "PROCMEM_PORT": "7999"},
+    )
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0].endswith("(health watched on tcp/127.0.0.1:7999)")
+    assert [line.split(":")[0] for line in lines[1:]] == ["router", "memory", "voting"]
+    assert lines[1] == "router: procmem run router --listen tcp/127.0.0.1:7999"
+    assert lines[3].endswith("[after router healthy, memory healthy]")

@@ -8,6 +8,7 @@ Examples::
 
     procmem up                                   # router + the five services from ./compose.yaml
     procmem up memory                            # memory and what it depends on
+    procmem up segmentation --dry-run            # print the plan: order, commands, conditions
     PROCMEM_SOURCE=mcap:recordings/cue/water-flower-cue1.mcap procmem up
     procmem up -f tests/fixtures/launcher/compose.yaml --abort-on-exit
 """
@@ -33,10 +34,30 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--timeout", type=float, default=60.0, metavar="S", help="seconds to wait for each service's health"
     )
+    p.add_argument(
+        "--dry-run", action="store_true", help="print the resolved start plan (order, commands) and exit"
+    )
     p.set_defaults(func=run)
 
 
+def plan(args: argparse.Namespace) -> int:
+    """What ``up`` would run, after interpolation and the x-procmem overrides."""
+    import shlex
+
+    from procmem.launcher import load_project
+
+    project = load_project(args.file)
+    print(f"# {project.path} (health watched on {', '.join(project.connect)})")
+    for name in project.selection(args.services or None):
+        spec = project.services[name]
+        after = ", ".join(f"{d} {c.removeprefix('service_')}" for d, c in spec.depends_on.items())
+        print(f"{name}: {shlex.join(spec.argv)}" + (f"  [after {after}]" if after else ""))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.dry_run:
+        return plan(args)
     from procmem.bus import stop_on_signals
     from procmem.launcher import Launcher
 

@@ -44,13 +44,16 @@ class AliveWatcher:
         self.connect = connect
         self._alive: set[str] = set()
         self._lock = threading.Lock()
+        self._opening = threading.Lock()
         self._session: Any = None
         self._subscriber: Any = None
 
     def _ensure_session(self) -> bool:
         """Open the session once the router is reachable; False while it is not (yet)."""
-        if self._session is not None:
-            return True
+        with self._opening:
+            return self._session is not None or self._open()
+
+    def _open(self) -> bool:
         if not any(port_open(e) for e in self.connect):
             return False
         import zenoh

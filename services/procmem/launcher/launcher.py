@@ -97,16 +97,18 @@ class Launcher:
                     self._reported_healthy.add(name)
                     self.output.write(f"{name} is healthy")
                 return
+            last = f": {proc.tail[-1].removeprefix('procmem: error: ')}" if proc.tail else ""
             if proc.finished:
                 if condition == "service_completed_successfully" and proc.exit_code == 0:
                     return
-                last = f": {proc.tail[-1].removeprefix('procmem: error: ')}" if proc.tail else ""
                 raise LaunchError(
                     f"{name} exited with code {proc.exit_code} (restarts {proc.restarts}){last}"
                 )
             if time.monotonic() > deadline:
                 want = "healthy" if condition == "service_healthy" else "completed"
-                raise LaunchError(f"{name} not {want} after {self.timeout_s:g} s (restarts {proc.restarts})")
+                raise LaunchError(
+                    f"{name} not {want} after {self.timeout_s:g} s (restarts {proc.restarts}){last}"
+                )
             time.sleep(POLL_S)
 
     def healthy(self, name: str) -> bool:
