@@ -1,0 +1,166 @@
+"""SQLite persistence of the procedural memory (standard-library sqlite3, WAL journal).
+
+What is stored is the learning history: every demonstration, in order, with its name. The memory
+is rebuilt at start-up by replaying it (the same ``consolidate`` calls the service made, so the F2/F3
+weights come back bit for bit). A ``procedures`` table holds each procedure's readout as learned,
+for export and as a consistency check of the replay. A demonstration and the procedure it updated
+are written in one transaction, committed before ProcedureLearned goes out, so a service killed
+with SIGKILL comes back with every procedure it announced.
+
+The schema version is ``PRAGMA user_version``. A file that is not SQLite, fails ``quick_check``,
+belongs to something else or carries a newer version is refused with a StoreError and never
+written to.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import sqlite3
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from procmem.core.emart import ProceduralMemory
+from procmem.errors import StoreError
+
+SCHEMA_VERSION = 1
+APPLICATION = "procmem-memory"
+
+_SCHEMA = """
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE demonstrations (
+    id INTEGER PRIMARY KEY, name TEXT NOT NULL, executions TEXT NOT NULL, stamp_ns INTEGER NOT NULL
+);
+CREATE TABLE procedures (
+    procedure_id INTEGER PRIMARY KEY, name TEXT NOT NULL, sequence TEXT NOT NULL,
+    demonstrations INTEGER NOT NULL
+);
+"""
+
+Pair = tuple[str, str]
+
+
+@dataclass(frozen=True, slots=True)
+class Demonstration:
+    name: str
+    executions: list[Pair]
+    stamp_ns: int
+
+
+@dataclass(frozen=True, slots=True)
+class ProcedureRow:
+    procedure_id: int
+    name: str
+    sequence: list[Pair]
+    demonstrations: int
+
+
+def _pairs(text: str) -> list[Pair]:
+    return [(str(o), str(a)) for o, a in json.loads(text)]
+
+
+class MemoryStore:
+    """One memory database file; ``open`` validates it before anything is written."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        try:
+            self._db = sqlite3.connect(self.path, isolation_level=None, check_same_thread=False)
+            self._check_or_create()
+        except sqlite3.Error as exc:
+            raise StoreError(f"{self.path}: not a usable procmem memory database ({exc})") from None
+
+    def _check_or_create(self) -> None:
+        db = self._db
+        version = int(db.execute("PRAGMA user_version").fetchone()[0])
+        tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if version > SCHEMA_VERSION:
+            raise StoreError(
+                f"{self.path}: memory database schema version {version} is newer than this procmem "
+                f"({SCHEMA_VERSION}); upgrade procmem or use another --db"
+            )
+        if version == 0 and tables:
+            raise StoreError(f"{self.path}: an SQLite database, but not a procmem memory database")
+        if version == 0:
+            db.execute("PRAGMA journal_mode = WAL")
+            with self.transaction():
+                for statement in filter(str.strip, _SCHEMA.split(";")):
+                    db.execute(statement)
+                db.execute("INSERT INTO meta VALUES ('application', ?)", (APPLICATION,))
+                db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+            return
+        if db.execute("PRAGMA quick_check").fetchone()[0] != "ok":
+            raise StoreError(f"{self.path}: memory database is corrupt (quick_check failed)")
+        app = db.execute("SELECT value FROM meta WHERE key = 'application'").fetchone()
+        if app is None or app[0] != APPLICATION:
+            raise StoreError(f"{self.path}: not a procmem memory database")
+        db.execute("PRAGMA journal_mode = WAL")
+        db.execute("PRAGMA synchronous = FULL")
+
+    @contextlib.contextmanager
+    def transaction(self) -> Iterator[None]:
+        """BEGIN IMMEDIATE ... COMMIT (ROLLBACK on error) on the autocommit connection."""
+        self._db.execute("BEGIN IMMEDIATE")
+        try:
+            yield
+        except BaseException:
+            self._db.execute("ROLLBACK")
+            raise
+        self._db.execute("COMMIT")
+
+    # -- reading --------------------------------------------------------------------------------
+
+    def demonstrations(self) -> list[Demonstration]:
+        rows = self._db.execute("SELECT name, executions, stamp_ns FROM demonstrations ORDER BY id")
+        return [Demonstration(n, _pairs(e), int(s)) for n, e, s in rows]
+
+    def procedures(self) -> list[ProcedureRow]:
+        rows = self._db.execute(
+            "SELECT procedure_id, name, sequence, demonstrations FROM procedures ORDER BY procedure_id"
+        )
+        return [ProcedureRow(int(i), n, _pairs(s), int(d)) for i, n, s, d in rows]
+
+    # -- writing --------------------------------------------------------------------------------
+
+    def record(self, demo: Demonstration, procedures: Sequence[ProcedureRow]) -> None:
+        """One learned demonstration and the procedure rows it changed, in one committed transaction."""
+        try:
+            with self.transaction():
+                self._db.execute(
+                    "INSERT INTO demonstrations (name, executions, stamp_ns) VALUES (?, ?, ?)",
+                    (demo.name, json.dumps(demo.executions), demo.stamp_ns),
+                )
+                self._put(procedures)
+        except sqlite3.Error as exc:
+            raise StoreError(f"{self.path}: cannot write the memory database ({exc})") from None
+
+    def _put(self, procedures: Sequence[ProcedureRow]) -> None:
+        self._db.executemany(
+            "INSERT OR REPLACE INTO procedures VALUES (?, ?, ?, ?)",
+            [(p.procedure_id, p.name, json.dumps(p.sequence), p.demonstrations) for p in procedures],
+        )
+
+    def close(self) -> None:
+        self._db.close()
+
+
+def procedure_row(mem: ProceduralMemory, j: int) -> ProcedureRow:
+    """The stored view of F3 node ``j``."""
+    return ProcedureRow(j, mem.names_[j], mem.recall(j), mem.demonstrations_[j])
+
+
+def replay(store: MemoryStore, mem: ProceduralMemory) -> dict[str, list[list[Pair]]]:
+    """Rebuild ``mem`` from the stored demonstrations; returns the demonstrations by name.
+
+    StoreError if the rebuilt procedures differ from the ones recorded (another procmem's
+    learning parameters, or a hand-edited file).
+    """
+    by_name: dict[str, list[list[Pair]]] = {}
+    for demo in store.demonstrations():
+        by_name.setdefault(demo.name, []).append(demo.executions)
+        mem.consolidate(by_name[demo.name], demo.name)
+    rebuilt = [procedure_row(mem, j) for j in range(mem.n_procedures)]
+    if rebuilt != store.procedures():
+        raise StoreError(f"{store.path}: the stored procedures do not match their replayed demonstrations")
+    return by_name

@@ -1,0 +1,244 @@
+"""The memory service: handle() on its own (demonstrations, cues, acks, queries, bad input), then
+the real ``procmem run memory`` process over Zenoh, including SIGKILL and restart."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from procmem import codec, keys, messages
+from procmem.bus import Bus, Inbox, wait_for
+from procmem.errors import StoreError
+from procmem.memory import MemoryService
+from procmem.store import MemoryStore
+from procmem.tasks import TASKS
+from tests.conftest import procmem_cmd
+from tests.validate import validate_message, validate_payload
+
+WATER = list(TASKS["water-flower"])
+TOAST = list(TASKS["toast-bread"])
+
+
+def execution(seq: int, pair: tuple[str, str]) -> messages.Execution:
+    stamp = 1_000 + 10 * seq
+    return messages.Execution(
+        seq=seq,
+        stamp_ns=stamp,
+        object=pair[0],
+        action=pair[1],
+        first_seq=seq,
+        last_seq=seq,
+        first_stamp_ns=stamp,
+        last_stamp_ns=stamp,
+        frames=1,
+        vote_share=1.0,
+    )
+
+
+def control(seq: int, command: str, task: str) -> messages.DemoControl:
+    return messages.DemoControl(seq=seq, stamp_ns=5_000 + seq, command=command, task=task, frame_seq=-1)  # type: ignore[arg-type]
+
+
+def demo(task: str, steps: list[tuple[str, str]], first: int = 0) -> list[tuple[str, Any]]:
+    """A demonstration as voting forwards it: start, the executions, end."""
+    out: list[tuple[str, Any]] = [("execution/demo", control(first, "start", task))]
+    out += [("execution", execution(first + i, s)) for i, s in enumerate(steps)]
+    return [*out, ("execution/demo", control(first + len(steps) + 1, "end", task))]
+
+
+def cue(steps: list[tuple[str, str]], first: int = 100) -> list[tuple[str, Any]]:
+    out: list[tuple[str, Any]] = [("execution/demo", control(first, "reset", "cue"))]
+    return out + [("execution", execution(first + i, s)) for i, s in enumerate(steps)]
+
+
+def feed(service: MemoryService, stream: list[tuple[str, Any]]) -> list[Any]:
+    out: list[Any] = []
+    for key, msg in stream:
+        out += [m for _, m in service.handle(key, msg)]
+    return out
+
+
+@pytest.fixture
+def service(tmp_path: Path) -> MemoryService:
+    return MemoryService(MemoryStore(tmp_path / "memory.sqlite3"))
+
+
+def test_learn_then_recognise(service: MemoryService) -> None:
+    learned = feed(service, demo("water-flower", WATER) + demo("toast-bread", TOAST, 10))
+    assert [(m.name, m.procedure_id, m.created, m.demonstrations) for m in learned] == [
+        ("water-flower", 0, True, 1),
+        ("toast-bread", 1, True, 1),
+    ]
+    assert learned[0].sequence == [list(p) for p in WATER] and learned[0].stamp_ns == 5_005
+    recs = feed(service, cue(TOAST[:2]))
+    for m in learned + recs:
+        validate_message(m)
+    assert [r.name for r in recs] == ["toast-bread", "toast-bread"]
+    last = recs[-1]
+    assert last.cue == [list(p) for p in TOAST[:2]] and last.remaining == [list(p) for p in TOAST[2:]]
+    assert last.sequence == [list(p) for p in TOAST] and last.stamp_ns == execution(101, TOAST[1]).stamp_ns
+    assert round(last.candidates[0].activation, 4) == 0.4349
+    assert feed(service, cue([("spaceship", "fly")], 200))[0].candidates == []  # unknown: valid, empty
+
+
+def test_same_name_demonstrations_are_consolidated_by_voting(service: MemoryService) -> None:
+    noisy = [WATER[0], ("bottle", "move"), *WATER[2:]]
+    out = feed(service, demo("water-flower", noisy) + demo("water-flower", WATER, 10))
+    out += feed(service, demo("water-flower", WATER, 20))
+    assert [(m.procedure_id, m.demonstrations) for m in out] == [(0, 1), (0, 2), (0, 3)]
+    assert [m.sequence[1] for m in out] == [["bottle", "move"], ["bottle", "move"], ["watering_pot", "move"]]
+    assert service.memory.n_procedures == 1
+
+
+def test_empty_and_never_ending_demonstrations(service: MemoryService) -> None:
+    assert feed(service, demo("nothing", [])) == []
+    service.demo_limit = 3
+    long = demo("long", WATER * 3)
+    out = feed(service, long)
+    assert [(m.name, len(m.sequence)) for m in out] == [("long", 3)]  # cut at the limit, rest ignored
+    service.demo_limit = 64
+    abandoned = demo("abandoned", WATER)[:-1]
+    out = feed(service, abandoned + cue(WATER[:1]))
+    assert [type(m).__name__ for m in out] == ["TaskRecognition"]
+    assert (out[0].name, out[0].cue) == ("long", [list(WATER[0])])
+    assert "abandoned" not in service.memory.names_  # discarded by the reset, not learned
+
+
+def test_acks_wait_for_every_message_voting_emitted(service: MemoryService) -> None:
+    stream = demo("water-flower", WATER)
+    voting_ack = messages.Ack(seq=0, service="voting", frame_seq=40, controls=2, emitted=len(stream))
+    assert service.handle("ack/voting", voting_ack) == []
+    assert service.ack("ack/voting", voting_ack) is None  # nothing processed yet
+    acks = []
+    for key, msg in stream:
+        service.handle(key, msg)
+        acks.append(service.ack(key, msg))
+    assert acks[:-1] == [None] * (len(stream) - 1)
+    assert (acks[-1].service, acks[-1].frame_seq, acks[-1].controls) == ("memory", 40, 2)
+
+
+def test_queries(service: MemoryService) -> None:
+    feed(service, demo("water-flower", WATER) + demo("toast-bread", TOAST, 10))
+    listing = service.query("procedures", "")
+    assert [p.name for p in listing.procedures] == ["water-flower", "toast-bread"]
+    assert service.query("procedure/1", "").sequence == [list(p) for p in TOAST]
+    rec = service.query("recall", "cue=bread:grasp,bread:move;mode=ordered")
+    assert (rec.mode, rec.name, rec.remaining) == ("ordered", "toast-bread", [list(p) for p in TOAST[2:]])
+    assert service.query("recall", "cue=bread:grasp&mode=seed").mode == "seed"
+    assert service.query("recall", "cue=").candidates == []
+    stats = service.query("stats", "")
+    assert (stats.procedures, stats.executions, stats.learned) == (2, 8, 2)
+    for bad in (
+        ("procedure/9", ""),
+        ("procedure/x", ""),
+        ("recall", ""),
+        ("recall", "cue=bread"),
+        ("recall", "cue=a:b;mode=fast"),
+        ("nope", ""),
+    ):
+        assert isinstance(service.query(*bad), messages.ReplyError), bad
+    for m in (listing, rec, stats, service.query("nope", "")):
+        validate_message(m)
+
+
+def test_corrupt_database_is_a_one_line_start_up_error(tmp_path: Path) -> None:
+    db = tmp_path / "bad.sqlite3"
+    db.write_bytes(b"garbage" * 200)
+    with pytest.raises(StoreError):
+        MemoryStore(db)
+    done = subprocess.run(
+        procmem_cmd("run", "memory", "--db", str(db), "-e", "tcp/127.0.0.1:9"),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 1
+    assert done.stderr.strip().splitlines()[-1].startswith("procmem: error:")
+    assert db.read_bytes() == b"garbage" * 200
+
+
+# -- over the real bus ------------------------------------------------------------------------
+
+
+def start(router: Any, db: Path) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        procmem_cmd("run", "memory", "--db", str(db), "-e", router.endpoint, "--namespace", "test"),
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def ask(bus: Bus, path: str) -> Any:
+    assert bus.session is not None
+    replies = list(bus.session.get(keys.memory_key("test", path), timeout=5))
+    assert len(replies) == 1 and replies[0].ok is not None
+    payload = replies[0].ok.payload.to_bytes()
+    validate_payload(payload)
+    return codec.decode(payload)
+
+
+def collect(inbox: Inbox, bus: Bus, done: Any, timeout: float = 30) -> list[tuple[str, Any]]:
+    got: list[tuple[str, Any]] = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not done(got):
+        item = inbox.get(timeout=0.2)
+        if item is not None:
+            validate_payload(item[1])
+            got.append((item[0].removeprefix(bus.key("")), codec.decode(item[1])))
+    return got
+
+
+def test_the_memory_process_learns_recognises_answers_and_survives_sigkill(router, bus_cfg, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    db = tmp_path / "memory.sqlite3"
+    proc = start(router, db)
+    try:
+        with Bus(bus_cfg, "test-memory") as bus:
+            assert wait_for(lambda: "memory" in bus.alive_services(0.5), 20)
+            inbox = Inbox()
+            bus.subscribe(
+                [
+                    bus.key(keys.TASK_RECOGNIZED.suffix),
+                    bus.key(keys.PROCEDURE_LEARNED.suffix),
+                    keys.ack_key("test", "memory"),
+                ],
+                inbox,
+            )
+            stream = demo("water-flower", WATER) + demo("toast-bread", TOAST, 10) + cue(TOAST[:3])
+            for topic in (keys.EXECUTION, keys.EXECUTION_DEMO):  # declared up front, as voting does
+                bus.publisher(topic)
+            time.sleep(0.3)
+            for key, msg in stream:
+                bus.publish_to(bus.key(key), msg)
+            bus.publish_to(
+                keys.ack_key("test", "voting"),
+                messages.Ack(seq=0, service="voting", frame_seq=99, controls=5, emitted=len(stream)),
+            )
+            got = collect(inbox, bus, lambda g: len(g) == 6)  # 2 learned, 3 recognised, 1 ack
+            learned = [m for k, m in got if k == keys.PROCEDURE_LEARNED.suffix]
+            recs = [m for k, m in got if k == keys.TASK_RECOGNIZED.suffix]
+            assert [m.name for m in learned] == ["water-flower", "toast-bread"]
+            assert [(r.name, len(r.remaining)) for r in recs] == [
+                ("toast-bread", 3),
+                ("toast-bread", 2),
+                ("toast-bread", 1),
+            ]
+            ack = next(m for k, m in got if k == "ack/memory")
+            assert (ack.frame_seq, ack.controls) == (99, 5)  # acked once everything was processed
+            assert [p.name for p in ask(bus, "procedures").procedures] == ["water-flower", "toast-bread"]
+            assert ask(bus, "recall?cue=watering_pot:grasp").name == "water-flower"
+            assert isinstance(ask(bus, "procedure/7"), messages.ReplyError)
+            proc.send_signal(signal.SIGKILL)
+            proc.wait(10)
+            proc = start(router, db)
+            assert wait_for(lambda: "memory" in bus.alive_services(0.5), 20)
+            assert wait_for(lambda: ask(bus, "stats").procedures == 2, 10)
+            assert ask(bus, "procedure/1").sequence == [list(p) for p in TOAST]
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err

@@ -1,0 +1,91 @@
+"""MemoryStore: schema version, WAL, refusal of corrupt/foreign/newer files, replay."""
+
+from __future__ import annotations
+
+import sqlite3
+from pathlib import Path
+
+import pytest
+
+from procmem.core.emart import ProceduralMemory
+from procmem.errors import StoreError
+from procmem.store import SCHEMA_VERSION, Demonstration, MemoryStore, procedure_row, replay
+from procmem.tasks import TASKS
+
+
+def _learn(store: MemoryStore, mem: ProceduralMemory, name: str, seq: list) -> int:  # type: ignore[type-arg]
+    prior = [d.executions for d in store.demonstrations() if d.name == name]
+    j = mem.consolidate([*prior, seq], name)
+    store.record(Demonstration(name, seq, 7), [procedure_row(mem, j)])
+    return j
+
+
+def test_new_database_has_version_and_wal(tmp_path: Path) -> None:
+    path = tmp_path / "m.sqlite3"
+    MemoryStore(path).close()
+    db = sqlite3.connect(path)
+    assert db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+    assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+
+
+def test_replay_rebuilds_the_same_memory(tmp_path: Path) -> None:
+    path = tmp_path / "m.sqlite3"
+    store, mem = MemoryStore(path), ProceduralMemory()
+    for name, seq in TASKS.items():
+        _learn(store, mem, name, list(seq))
+    noisy = [("bottle", "grasp"), ("cup", "move"), ("bottle", "tilt"), ("bottle", "put_down")]
+    _learn(store, mem, "pour-bottle", noisy)
+    _learn(store, mem, "pour-bottle", noisy)  # 3 demos: the noisy one now wins the vote
+    store.close()
+    again = MemoryStore(path)
+    back = ProceduralMemory()
+    by_name = replay(again, back)
+    assert len(by_name["pour-bottle"]) == 3
+    assert back.names_ == mem.names_ and back.recall(1) == noisy
+    assert (back.f3_.weights_[0] == mem.f3_.weights_[0]).all()
+    assert [p.sequence for p in again.procedures()] == [mem.recall(j) for j in range(4)]
+
+
+def test_corrupt_file_is_refused_and_untouched(tmp_path: Path) -> None:
+    path = tmp_path / "m.sqlite3"
+    path.write_bytes(b"this is not a database" * 100)
+    before = path.read_bytes()
+    with pytest.raises(StoreError, match="not a usable"):
+        MemoryStore(path)
+    assert path.read_bytes() == before
+
+
+def test_newer_version_is_refused_and_untouched(tmp_path: Path) -> None:
+    path = tmp_path / "m.sqlite3"
+    MemoryStore(path).close()
+    db = sqlite3.connect(path)
+    db.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 1}")
+    db.commit()
+    db.close()
+    before = path.read_bytes()
+    with pytest.raises(StoreError, match="newer"):
+        MemoryStore(path)
+    assert path.read_bytes() == before
+
+
+def test_foreign_database_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "other.sqlite3"
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE t (x)")
+    db.commit()
+    db.close()
+    with pytest.raises(StoreError, match="not a procmem"):
+        MemoryStore(path)
+
+
+def test_inconsistent_procedures_are_reported(tmp_path: Path) -> None:
+    path = tmp_path / "m.sqlite3"
+    store, mem = MemoryStore(path), ProceduralMemory()
+    _learn(store, mem, "t", [("a", "x")])
+    store.close()
+    db = sqlite3.connect(path)
+    db.execute('UPDATE procedures SET sequence = \'[["b", "y"]]\'')
+    db.commit()
+    db.close()
+    with pytest.raises(StoreError, match="do not match"):
+        replay(MemoryStore(path), ProceduralMemory())
