@@ -36,12 +36,15 @@ def fill_holes(
     Returns a new float32 array; holes with no valid neighbour in the window stay 0.
     """
     depth = np.asarray(depth, np.float32)
-    holes = np.flatnonzero(depth.ravel() <= 0)
     out = depth.copy()
-    if holes.size == 0 or holes.size == depth.size:
+    r = radius
+    valid = (depth > 0).astype(np.uint8)
+    # only holes with a valid pixel in their window can be filled: skip large empty areas
+    reachable = cv2.dilate(valid, np.ones((2 * r + 1, 2 * r + 1), np.uint8))
+    holes = np.flatnonzero((reachable > valid).ravel())
+    if holes.size == 0:
         return out
     h, w = depth.shape
-    r = radius
     offsets, spatial, color_lut = _kernel(radius, sigma_space, sigma_color)
     dpad = cv2.copyMakeBorder(depth, r, r, r, r, cv2.BORDER_CONSTANT, value=0).ravel()
     gpad = cv2.copyMakeBorder(np.asarray(grey, np.uint8), r, r, r, r, cv2.BORDER_REPLICATE).ravel()

@@ -32,12 +32,13 @@ class SegmentParams:
 
     stride: int = 8
     plane_threshold: float = 0.01
-    min_height: float = 0.015
+    min_height: float = 0.008
     max_height: float = 0.6
     min_area: int = 60
     hand_min_area: int = 150
     hand_margin: int = 2
     fill_radius: int = 2
+    floating: float = 0.04
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,7 +84,7 @@ def _region(
 ) -> Region:
     x, y, w, hh = box
     sl = (slice(y, y + hh), slice(x, x + w))
-    m = mask[sl]
+    m = mask  # the region's mask inside its box
     z = depth[sl][m]
     valid = z > 0
     xn, yn = rays(depth.shape[0], depth.shape[1], intr)
@@ -111,6 +112,24 @@ def _table_region(plane: Plane, h: np.ndarray, threshold: float) -> np.ndarray:
     return hull.astype(bool)
 
 
+def _arm_labels(
+    labels: np.ndarray, stats: np.ndarray, ring: np.ndarray | None, h: np.ndarray, floating: float
+) -> set[int]:
+    """Components that touch the image border and either the hand or nothing below ``floating``
+    metres above the table: pieces of the sleeve or forearm (objects stand on the table)."""
+    height, width = labels.shape
+    x, y, w, hh = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3]
+    m = 6 * max(1, round(width / 320))  # the table hull is traced on every 4th pixel
+    border = np.flatnonzero((x <= m) | (y <= m) | (x + w >= width - m) | (y + hh >= height - m))
+    touching = set(np.unique(labels[ring]).tolist()) if ring is not None else set()
+    arm = set()
+    for k in border[border > 0]:
+        sl = (slice(y[k], y[k] + hh[k]), slice(x[k], x[k] + w[k]))
+        if k in touching or h[sl][labels[sl] == k].min() > floating:
+            arm.add(int(k))
+    return arm
+
+
 def segment(
     bgr: np.ndarray,
     depth_m: np.ndarray,
@@ -136,20 +155,26 @@ def segment(
     skin_mask = skin.mask(bgr) if skin is not None else skin_rule(bgr)
     skin_mask[cut | ~(h > params.min_height)] = 0  # a hand is above the table; wooden tabletops are not
     blob = largest_blob(skin_mask, min_area=params.hand_min_area * area_scale)
-    hand = None
+    hand, ring = None, None
     if blob is not None:
-        hand = _region(blob.mask, blob.box, blob.area, depth, h, grey, intr)
+        bx, by, bw, bh = blob.box
+        hand = _region(blob.mask[by : by + bh, bx : bx + bw], blob.box, blob.area, depth, h, grey, intr)
         k = 2 * params.hand_margin * scale + 1
-        cut |= cv2.dilate(blob.mask.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
+        hand_u8 = blob.mask.astype(np.uint8)
+        cut |= cv2.dilate(hand_u8, np.ones((k, k), np.uint8)).astype(bool)
+        ring = cv2.dilate(hand_u8, np.ones((k + 4 * scale, k + 4 * scale), np.uint8)).astype(bool)
     mask = (above & ~cut).astype(np.uint8)
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1]
-    objects = [
-        _region(labels == k, [int(v) for v in stats[k, :4]], int(stats[k, 4]), depth, h, grey, intr)
-        for k in order
-        if stats[k, cv2.CC_STAT_AREA] >= params.min_area * area_scale
-    ]
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=4)
+    arm = _arm_labels(labels, stats, ring, h, params.floating)
+    order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if k not in arm]
+    objects = []
+    for k in order:
+        if stats[k, cv2.CC_STAT_AREA] < params.min_area * area_scale:
+            break  # sorted by area
+        x, y, w, hh = (int(v) for v in stats[k, :4])
+        local = labels[y : y + hh, x : x + w] == k
+        objects.append(_region(local, [x, y, w, hh], int(stats[k, 4]), depth, h, grey, intr))
     return Segmentation(status="ok", plane=plane, objects=objects, hand=hand, above=above, heights=h)
 
 
