@@ -89,3 +89,38 @@ def test_inconsistent_procedures_are_reported(tmp_path: Path) -> None:
     db.close()
     with pytest.raises(StoreError, match="do not match"):
         replay(MemoryStore(path), ProceduralMemory())
+
+
+def test_export_import_round_trip_through_the_cli(tmp_path: Path) -> None:
+    import json
+    import subprocess
+
+    from tests.conftest import procmem_cmd
+
+    src = tmp_path / "a.sqlite3"
+    store, mem = MemoryStore(src), ProceduralMemory()
+    for name, seq in TASKS.items():
+        _learn(store, mem, name, list(seq))
+    _learn(store, mem, "sort-toys", [("toy", "grasp")])
+    store.close()
+    out = tmp_path / "m.json"
+    done = subprocess.run(
+        procmem_cmd("memory", "export", "--db", str(src), "-o", str(out)), capture_output=True
+    )
+    assert done.returncode == 0, done.stderr
+    data = json.loads(out.read_text())
+    assert len(data["demonstrations"]) == 5 and data["schema_version"] == SCHEMA_VERSION
+    dst = tmp_path / "b.sqlite3"
+    done = subprocess.run(procmem_cmd("memory", "import", str(out), "--db", str(dst)), capture_output=True)
+    assert done.returncode == 0, done.stderr
+    back = MemoryStore(dst)
+    assert back.procedures() == MemoryStore(src).procedures()
+    assert replay(back, ProceduralMemory())["sort-toys"] == [list(TASKS["sort-toys"]), [("toy", "grasp")]]
+    (tmp_path / "bad.json").write_text('{"format": "something else"}')
+    for args in (
+        ("import", str(tmp_path / "bad.json"), "--db", str(dst)),
+        ("export", "--db", str(tmp_path / "no")),
+    ):
+        done = subprocess.run(procmem_cmd("memory", *args), capture_output=True, text=True)
+        assert done.returncode == 1
+        assert done.stderr.startswith("procmem: error:") and len(done.stderr.strip().splitlines()) == 1

@@ -20,6 +20,7 @@ import sqlite3
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from procmem.core.emart import ProceduralMemory
 from procmem.errors import StoreError
@@ -164,3 +165,55 @@ def replay(store: MemoryStore, mem: ProceduralMemory) -> dict[str, list[list[Pai
     if rebuilt != store.procedures():
         raise StoreError(f"{store.path}: the stored procedures do not match their replayed demonstrations")
     return by_name
+
+
+def export_data(store: MemoryStore) -> dict[str, Any]:
+    """The whole memory as plain JSON-able data (demonstrations in order, procedures as learned)."""
+    return {
+        "format": APPLICATION,
+        "schema_version": SCHEMA_VERSION,
+        "demonstrations": [
+            {"name": d.name, "executions": [list(p) for p in d.executions], "stamp_ns": d.stamp_ns}
+            for d in store.demonstrations()
+        ],
+        "procedures": [
+            {
+                "procedure_id": p.procedure_id,
+                "name": p.name,
+                "sequence": [list(s) for s in p.sequence],
+                "demonstrations": p.demonstrations,
+            }
+            for p in store.procedures()
+        ],
+    }
+
+
+def import_data(store: MemoryStore, data: Any) -> int:
+    """Learn exported demonstrations after the stored ones, in one transaction; returns how many.
+
+    StoreError if ``data`` is not an export of a schema version this procmem reads.
+    """
+    if not isinstance(data, dict) or data.get("format") != APPLICATION:
+        raise StoreError(f"not a procmem memory export (format must be {APPLICATION!r})")
+    if not isinstance(data.get("schema_version"), int) or data["schema_version"] > SCHEMA_VERSION:
+        raise StoreError(f"memory export schema version {data.get('schema_version')!r} is not readable here")
+    try:
+        demos = [
+            Demonstration(str(d["name"]), [(str(o), str(a)) for o, a in d["executions"]], int(d["stamp_ns"]))
+            for d in data["demonstrations"]
+        ]
+    except (KeyError, TypeError, ValueError) as exc:
+        raise StoreError(f"bad demonstration in the memory export: {exc!r}") from None
+    mem = ProceduralMemory()
+    by_name = replay(store, mem)
+    changed: set[int] = set()
+    with store.transaction():
+        for demo in filter(lambda d: d.executions, demos):
+            by_name.setdefault(demo.name, []).append(demo.executions)
+            changed.add(mem.consolidate(by_name[demo.name], demo.name))
+            store._db.execute(
+                "INSERT INTO demonstrations (name, executions, stamp_ns) VALUES (?, ?, ?)",
+                (demo.name, json.dumps(demo.executions), demo.stamp_ns),
+            )
+        store._put([procedure_row(mem, j) for j in sorted(changed)])
+    return sum(1 for d in demos if d.executions)
