@@ -1,5 +1,5 @@
-"""The demonstrator's arm and hand: skin-coloured ellipsoids (palm, fingers, thumb, forearm) and a
-sleeve, posed from the palm centre, the hand's orientation and how far the fingers are closed."""
+"""The demonstrator's bare arm and hand: skin-coloured ellipsoids (palm, fingers, thumb, forearm,
+upper arm), posed from the palm centre, the hand's orientation and how far the fingers are closed."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from procmem.core.sim.objects import Material
-from procmem.core.sim.render import ARM, SLEEVE, Instance
+from procmem.core.sim.render import ARM, Instance
 
 UP = np.array([0.0, 0.0, 1.0])
 
@@ -39,11 +39,10 @@ def hand_rotation(approach: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Arm:
-    """One demonstrator: hand scale, skin and sleeve colours, and where the shoulder is."""
+    """One demonstrator: hand scale, skin colour, and where the shoulder is."""
 
     scale: float
     skin: tuple[float, float, float]
-    sleeve: tuple[float, float, float]
     shoulder: np.ndarray
 
     def instances(self, pos: np.ndarray, rot: np.ndarray, closure: float) -> list[Instance]:
@@ -80,11 +79,11 @@ class Arm:
                 skin,
             ),
             Instance(
-                SLEEVE,
+                ARM,
                 "ellipsoid",
-                np.array([0.5 * np.linalg.norm(upper) + 0.03, 0.05 * s, 0.05 * s]),
+                np.array([0.5 * np.linalg.norm(upper) + 0.03, 0.042 * s, 0.04 * s]),
                 frame_from(upper),
                 (elbow + self.shoulder) / 2,
-                Material("stripes", self.sleeve, tuple(0.8 * v for v in self.sleeve), 0.04),  # type: ignore[arg-type]
+                skin,
             ),
         ]

@@ -53,10 +53,13 @@ class Camera:
     """camera centre in world coordinates"""
     xn: np.ndarray = field(init=False, repr=False)
     yn: np.ndarray = field(init=False, repr=False)
+    inv_len: np.ndarray = field(init=False, repr=False)
+    """1 / |(xn, yn, 1)| per pixel: turns a dot product with the ray into a cosine"""
 
     def __post_init__(self) -> None:
         self.xn = ((np.arange(self.width) - self.cx) / self.fx).astype(np.float32)
         self.yn = ((np.arange(self.height) - self.cy) / self.fy).astype(np.float32)
+        self.inv_len = 1.0 / np.sqrt(self.xn[None, :] ** 2 + self.yn[:, None] ** 2 + 1.0)
 
     @classmethod
     def carmine(cls, width: int, height: int, distance: float, pitch_deg: float, yaw_deg: float) -> Camera:
@@ -75,18 +78,22 @@ class Camera:
             float(self.fy * point_cam[1] / point_cam[2] + self.cy),
         )
 
-    def sphere_rect(self, centre_cam: np.ndarray, radius: float) -> tuple[int, int, int, int] | None:
-        """Pixel rectangle (x0, y0, x1, y1), exclusive ends, covering a sphere; None when off-screen."""
-        z = float(centre_cam[2])
-        if z + radius <= 0.05:
+    def box_rect(self, centre_cam: np.ndarray, axes_cam: np.ndarray) -> tuple[int, int, int, int] | None:
+        """Pixel rectangle (x0, y0, x1, y1), exclusive ends, covering the oriented box with centre
+        ``centre_cam`` and half-axis vectors as the columns of ``axes_cam``; None when off-screen."""
+        corners = centre_cam + _SIGNS @ axes_cam.T
+        z = corners[:, 2]
+        if z.max() <= 0.05:
             return None
-        if z - radius < 0.05:
+        if z.min() < 0.05:
             return 0, 0, self.width, self.height
-        u, v = self.project(centre_cam)
-        ru = self.fx * radius / (z - radius) + 1.0
-        rv = self.fy * radius / (z - radius) + 1.0
-        x0, x1 = max(0, int(u - ru)), min(self.width, int(u + ru) + 2)
-        y0, y1 = max(0, int(v - rv)), min(self.height, int(v + rv) + 2)
+        u = self.fx * corners[:, 0] / z + self.cx
+        v = self.fy * corners[:, 1] / z + self.cy
+        x0, x1 = max(0, int(u.min())), min(self.width, int(u.max()) + 2)
+        y0, y1 = max(0, int(v.min())), min(self.height, int(v.max()) + 2)
         if x0 >= x1 or y0 >= y1:
             return None
         return x0, y0, x1, y1
+
+
+_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)

@@ -253,7 +253,6 @@ LEVER_TRAVEL = 0.08
 
 SKIN_TONES = ((0.95, 0.77, 0.66), (0.84, 0.62, 0.48), (0.66, 0.45, 0.33), (0.46, 0.29, 0.21))
 """Light to dark skin albedos; a seed interpolates between neighbours."""
-SLEEVES = ((0.18, 0.22, 0.30), (0.35, 0.38, 0.42), (0.10, 0.28, 0.20), (0.22, 0.20, 0.35))
 TABLE = Material("checker", (0.62, 0.66, 0.68), (0.58, 0.62, 0.65), 0.05)
 FLOOR = (0.30, 0.31, 0.33)
 

@@ -13,17 +13,16 @@ import numpy as np
 
 from procmem.core.sim.camera import Camera
 from procmem.core.sim.objects import FLOOR, TABLE, Material
-from procmem.core.sim.shapes import INTERSECT, bounding_radius
+from procmem.core.sim.shapes import INTERSECT
 
 BACKGROUND = 0
 ARM = 254
-SLEEVE = 253
 TABLE_HALF_X, TABLE_NEAR_Y, TABLE_FAR_Y, FLOOR_Z = 0.75, -1.2, 0.55, -0.72
 
 
 @dataclass(frozen=True)
 class Instance:
-    """One primitive placed in the world: owner id (object index + 1, ARM or SLEEVE), shape, pose."""
+    """One primitive placed in the world: owner id (object index + 1, or ARM), shape, pose."""
 
     ident: int
     kind: str
@@ -86,8 +85,8 @@ class Renderer:
         s = self._static
         out = Raster(s.z.copy(), s.rgb.copy(), s.cos.copy(), s.ids.copy(), s.ids)
         arm_started = False
-        for inst in sorted(instances, key=lambda i: i.ident >= SLEEVE):
-            if inst.ident >= SLEEVE and not arm_started:
+        for inst in sorted(instances, key=lambda i: i.ident >= ARM):
+            if inst.ident >= ARM and not arm_started:
                 out.ids_noarm = out.ids.copy()
                 arm_started = True
             self._draw(out, inst)
@@ -99,7 +98,7 @@ class Renderer:
         cam = self.camera
         rot = cam.rot @ inst.rot  # primitive -> camera
         centre = cam.to_camera(inst.pos)
-        rect = cam.sphere_rect(centre, bounding_radius(inst.kind, inst.size))
+        rect = cam.box_rect(centre, rot * np.asarray(inst.size, float))
         if rect is None:
             return
         x0, y0, x1, y1 = rect
@@ -119,12 +118,12 @@ class Renderer:
         nl = np.stack([nx[hit], ny[hit], nz[hit]], -1).astype(np.float32)
         albedo = inst.material.albedo(o[0] + th * hx, o[1] + th * hy, o[2] + th * hz, nl[:, 2])
         n = nl @ r.T
-        n /= np.linalg.norm(n, axis=-1, keepdims=True) + 1e-12
-        ray = np.stack([xn + 0 * yn, yn + 0 * xn, np.ones_like(zr)], -1)[hit]
-        ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
-        cos = np.abs(np.sum(n * ray, -1))
-        n = np.where((np.sum(n * ray, -1) > 0)[:, None], -n, n)
-        shade = self.ambient + (1 - self.ambient) * np.maximum(n @ self.light_cam, 0.0)
+        n /= np.sqrt(np.einsum("ij,ij->i", n, n))[:, None] + 1e-12
+        ys, xs = np.nonzero(hit)
+        facing = (n[:, 0] * xn[0, xs] + n[:, 1] * yn[ys, 0] + n[:, 2]) * cam.inv_len[y0 + ys, x0 + xs]
+        cos = np.abs(facing)
+        lit = (n @ self.light_cam) * np.where(facing > 0, -1.0, 1.0)
+        shade = self.ambient + (1 - self.ambient) * np.maximum(lit, 0.0)
         zr[hit] = th
         out.rgb[y0:y1, x0:x1][hit] = albedo * shade[:, None]
         out.cos[y0:y1, x0:x1][hit] = cos

@@ -20,7 +20,14 @@ import numpy as np
 from procmem.core.sim.camera import BASELINE_M, CARMINE_VGA
 
 RANGE_M = (0.35, 1.4)
-GRAZING_COS = float(np.cos(np.radians(78.0)))
+GRAZING_COS = np.float32(np.cos(np.radians(78.0)))
+COS_80 = np.float32(np.cos(np.radians(80.0)))
+ANGLE_TERM = (lambda t: (1e-4 * t**2 / (np.pi / 2 - t) ** 2).astype(np.float32))(
+    np.arccos(np.clip(np.linspace(0.0, 1.0, 1024), COS_80, 1.0))
+)
+"""Nguyen's angle term 1e-4 theta^2 / (pi/2 - theta)^2 (theta clipped at 80 deg), tabulated by cos theta"""
+FB8 = 8.0 * CARMINE_VGA[2] * BASELINE_M
+"""8 x focal length (VGA pixels) x baseline: depth = FB8 / disparity in 1/8 pixels"""
 FLICKER = 0.005
 """share of pixels that get fresh noise each frame"""
 
@@ -54,31 +61,37 @@ class Sensor:
         """Depth in millimetres (uint16, 0 = no return) from ideal camera-z ``z`` (inf = nothing)."""
         fix = self._fixed
         valid = np.isfinite(z)
-        zt = np.where(valid, z, 0.0).astype(np.float32)
-        holes = ~valid | self._shadow(zt, valid)
+        zt = np.where(valid, z, np.float32(0.0))
+        holes = ~valid
+        holes |= self._shadow(zt, valid)
         holes |= cos < GRAZING_COS
         noisy = zt
         if self.level > 0:
-            theta = np.arccos(np.clip(cos, np.cos(np.radians(80.0)), 1.0))
-            sigma = 0.0012 + 0.0019 * (zt - 0.4) ** 2
-            sigma += 0.0001 / np.sqrt(np.maximum(zt, 0.1)) * theta**2 / (np.pi / 2 - theta) ** 2
+            sigma = (zt - np.float32(0.4)) ** 2
+            sigma *= np.float32(0.0019)
+            sigma += np.float32(0.0012)
+            angle = ANGLE_TERM[(cos * np.float32(len(ANGLE_TERM) - 1)).astype(np.int16)]
+            sigma += angle / np.sqrt(zt + np.float32(0.1))
             eps = fix["z"].copy()
             rng = np.random.default_rng([self.seed, frame])
             flick = rng.integers(0, zt.size, int(FLICKER * zt.size))
             eps.flat[flick] = rng.standard_normal(flick.size, np.float32)
-            noisy = zt + self.level * sigma * eps
-            holes |= self._edges(zt) & (fix["u"] < 0.6)
-            holes |= fix["u"] > 1.0 - 0.003 * self.level
-        fb8 = 8.0 * CARMINE_VGA[2] * BASELINE_M
-        with np.errstate(divide="ignore", invalid="ignore"):
-            disparity = np.maximum(np.rint(fb8 / np.maximum(noisy, 1e-3)), 1.0)
-        zq = fb8 / disparity
-        holes |= (zq < RANGE_M[0]) | (zq > RANGE_M[1])
-        return np.where(holes, 0, np.rint(zq * 1000.0)).astype(np.uint16)
+            sigma *= eps
+            sigma *= np.float32(self.level)
+            noisy = zt + sigma
+            holes |= self._edges(zt) & (fix["u"] < np.float32(0.6))
+            holes |= fix["u"] > np.float32(1.0 - 0.003 * self.level)
+        np.maximum(noisy, np.float32(1e-3), out=noisy)
+        disparity = np.rint(np.float32(FB8) / noisy)
+        np.maximum(disparity, np.float32(1.0), out=disparity)
+        zq = np.float32(FB8 * 1000.0) / disparity
+        holes |= (zq < np.float32(RANGE_M[0] * 1000)) | (zq > np.float32(RANGE_M[1] * 1000))
+        zq[holes] = 0
+        return (zq + np.float32(0.5)).astype(np.uint16)
 
     def _edges(self, z: np.ndarray) -> np.ndarray:
         """Pixels beside a depth discontinuity (mixed pixels are rejected by the sensor)."""
-        thr = np.maximum(0.02, 5.0 * z / CARMINE_VGA[2])
+        thr = np.maximum(np.float32(0.02), z * np.float32(5.0 / CARMINE_VGA[2]))
         jump_x = np.abs(np.diff(z, axis=1)) > thr[:, 1:]
         jump_y = np.abs(np.diff(z, axis=0)) > thr[1:, :]
         out = np.zeros(z.shape, bool)
@@ -101,8 +114,9 @@ class Sensor:
 
     def colour_bgr(self, rgb: np.ndarray, frame: int) -> np.ndarray:
         """8-bit BGR image from linear RGB radiance in [0, 1]."""
-        scale = np.asarray(self.tint, np.float32) * np.float32(self.gain * 255.0)
-        img = rgb[..., ::-1] * scale[::-1] + np.float32(self.offset * 255.0)
+        scale = (np.asarray(self.tint, np.float32) * np.float32(self.gain * 255.0)).reshape(1, 1, 3)
+        img = rgb * scale
+        img += np.float32(self.offset * 255.0 + 0.5)
         img = cv2.GaussianBlur(img, (3, 3), 0.6)
         if self.colour_level > 0:
             img += self._fixed["rgb"] * np.float32(1.5 * self.colour_level)
@@ -111,4 +125,5 @@ class Sensor:
             img.flat[flick] += rng.standard_normal(flick.size, np.float32) * np.float32(
                 4.0 * self.colour_level
             )
-        return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+        np.clip(img, 0, 255, out=img)
+        return cv2.cvtColor(img.astype(np.uint8), cv2.COLOR_RGB2BGR)

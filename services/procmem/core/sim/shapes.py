@@ -77,12 +77,3 @@ def cylinder(size: np.ndarray, o: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz
 
 
 INTERSECT: dict[str, Callable[..., Hit]] = {"box": box, "cylinder": cylinder, "ellipsoid": ellipsoid}
-
-
-def bounding_radius(kind: str, size: np.ndarray) -> float:
-    """Radius of a sphere about the primitive's origin that contains it."""
-    if kind == "ellipsoid":
-        return float(np.max(size))
-    if kind == "cylinder":
-        return float(np.hypot(size[0], size[2]))
-    return float(np.linalg.norm(size))

@@ -15,7 +15,7 @@ import numpy as np
 
 from procmem.core.sim.arm import Arm
 from procmem.core.sim.camera import Camera
-from procmem.core.sim.objects import CATALOG, LEVER, LEVER_TRAVEL, SKIN_TONES, SLEEVES
+from procmem.core.sim.objects import CATALOG, LEVER, LEVER_TRAVEL, SKIN_TONES
 from procmem.core.sim.render import ARM, Instance, Raster, Renderer
 from procmem.core.sim.scenario import SCENARIOS, perform_random, perform_task, random_scene, task_scene
 from procmem.core.sim.script import Script, Step
@@ -75,8 +75,8 @@ class Simulation:
         skin = tuple(
             (1 - (tone - lo)) * np.array(SKIN_TONES[lo]) + (tone - lo) * np.array(SKIN_TONES[lo + 1])
         )
-        shoulder = np.array([rng.uniform(0.5, 0.6), rng.uniform(-0.45, -0.3), rng.uniform(0.3, 0.4)])
-        self.arm = Arm(rng.uniform(0.88, 1.12), skin, SLEEVES[int(rng.integers(len(SLEEVES)))], shoulder)  # type: ignore[arg-type]
+        shoulder = np.array([rng.uniform(0.45, 0.55), rng.uniform(-0.4, -0.3), rng.uniform(0.45, 0.55)])
+        self.arm = Arm(rng.uniform(0.88, 1.12), skin, shoulder)  # type: ignore[arg-type]
         rest = np.array([rng.uniform(0.36, 0.44), rng.uniform(-0.22, -0.12), rng.uniform(0.1, 0.16)])
         if cfg.scenario == "random":
             objects = random_scene(rng, cfg.distractors)
