@@ -99,6 +99,43 @@ def _decoder(payload: bytes, encoding: str, expected: type[Any]) -> Callable[[],
     return lambda: codec.decode(payload, encoding, expected)  # type: ignore[no-any-return]
 
 
+class SimSource:
+    """The renderer, live: frame k of the scenario is rendered when capture publishes it.
+
+    A task scenario is a whole demonstration (``start`` before the first frame, ``end`` with the
+    last); ``random`` has no marks. Frames are 320x240, as ``procmem sim`` renders by default.
+    """
+
+    def __init__(self, spec: str, fps: float | None = None) -> None:
+        from procmem.core.sim import SCENARIOS, SimConfig, Simulation
+
+        scenario, _, seed = spec.partition(":")
+        if scenario not in SCENARIOS:
+            raise ConfigError("sim scenario", scenario, f"use one of {', '.join(SCENARIOS)}")
+        if seed and not seed.isdigit():
+            raise ConfigError("sim seed", seed, "use a non-negative integer")
+        rate = fps or DEFAULT_FPS
+        self._period = _period_ns(rate)
+        self.name = f"sim:{spec}"
+        self.dropped = 0
+        self._sim = Simulation(SimConfig(scenario=scenario, seed=int(seed or 0), fps=rate))
+
+    def _render(self, seq: int) -> Frame:
+        return self._sim.frame(seq)[0]
+
+    def items(self) -> Iterator[Item]:
+        before, after = self._sim.controls()
+        for mark in before:
+            yield Item("control", 0, _ready(mark))
+        for seq in range(len(self._sim)):
+            yield Item("frame", seq * self._period, lambda seq=seq: self._render(seq))  # type: ignore[misc]
+        for mark in after:
+            yield Item("control", (len(self._sim) - 1) * self._period, _ready(mark))
+
+    def close(self) -> None:
+        pass
+
+
 class RealSenseSource:
     """An Intel RealSense camera through pyrealsense2: colour bgr8 with depth aligned to it."""
 
@@ -164,6 +201,8 @@ def open_source(spec: str, fps: float | None = None) -> Source:
     kind, _, rest = spec.partition(":")
     if kind == "mcap" and rest:
         return McapSource(rest, fps)
+    if kind == "sim" and rest:
+        return SimSource(rest, fps)
     if kind == "realsense" and not rest:
         return RealSenseSource(fps)
     raise ConfigError("--source", spec, f"use {SPECS}")

@@ -17,10 +17,11 @@ import pytest
 
 from procmem import capture, codec, keys
 from procmem.bus import Bus, BusConfig, Inbox, wait_for
+from procmem.errors import ConfigError
 from procmem.frames import frame_arrays, make_frame
 from procmem.messages import DemoControl, Frame
 from procmem.recording.writer import RecordingWriter
-from procmem.sources import Item, McapSource
+from procmem.sources import Item, McapSource, SimSource, open_source
 from tests.conftest import Router, procmem_cmd
 
 T0 = 1_700_000_000_000_000_000
@@ -256,3 +257,49 @@ def test_loop_replays_a_finite_source_as_one_endless_camera(tmp_path: Path) -> N
     assert [int(frame_arrays(f)[0][0, 0, 0]) for f in frames] == [0, 1, 2, 3, 4] * 2 + [0, 1]
     marks = [(m.seq, m.command, m.frame_seq) for m in out if isinstance(m, DemoControl)]
     assert marks == [(0, "start", -1), (1, "end", 4), (2, "start", 4), (3, "end", 9), (4, "start", 9)]
+
+
+def first_frames(source: Any, n: int) -> tuple[list[Any], capture.CaptureStats]:
+    """What ``stream`` publishes until ``n`` frames went out."""
+    stop = threading.Event()
+    out: list[Any] = []
+
+    def publish(topic: keys.Topic, msg: Any) -> None:
+        out.append(msg)
+        if sum(isinstance(m, Frame) for m in out) == n:
+            stop.set()
+
+    return out, capture.stream(source, publish, stop)
+
+
+def test_the_renderer_is_a_live_source_with_its_demonstration_marks() -> None:
+    from procmem.core.sim import SimConfig, Simulation
+
+    out, stats = first_frames(SimSource("water-flower:1", fps=10.0), 3)
+    assert isinstance(out[0], DemoControl)
+    assert (out[0].command, out[0].task, out[0].frame_seq) == ("start", "water-flower", -1)
+    frames = out[1:]
+    sim = Simulation(SimConfig(scenario="water-flower", seed=1, fps=10.0))
+    assert [f.color for f in frames] == [sim.frame(i)[0].color for i in range(3)]
+    assert [f.seq for f in frames] == [0, 1, 2] and stats.late == 0
+    assert (frames[0].width, frames[0].height, frames[0].frame_id) == (320, 240, "sim_camera")
+
+
+def test_a_renderer_slower_than_the_rate_drops_frames_instead_of_falling_behind() -> None:
+    started = time.monotonic()
+    out, stats = first_frames(SimSource("sort-toys:3", fps=200.0), 4)
+    elapsed_s = time.monotonic() - started
+    frames = [m for m in out if isinstance(m, Frame)]
+    assert [f.seq for f in frames] == [0, 1, 2, 3]
+    # each render takes far more than 5 ms: the frames due meanwhile are skipped, never rendered
+    assert stats.late >= 4
+    assert stats.late + stats.frames <= elapsed_s * 200 + 2
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [("sim:cook-pasta", "invalid sim scenario 'cook-pasta'"), ("sim:random:x", "invalid sim seed 'x'")],
+)
+def test_bad_sim_specs_are_config_errors(spec: str, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        open_source(spec)
