@@ -168,7 +168,10 @@ class RealSenseSource:
 
         from procmem.frames import make_frame
 
-        frames = self._align.process(self._pipeline.wait_for_frames())
+        try:
+            frames = self._align.process(self._pipeline.wait_for_frames())
+        except RuntimeError as exc:  # librealsense reports a timeout or an unplugged camera this way
+            raise SourceError(f"RealSense camera: {exc}") from None
         color, depth = frames.get_color_frame(), frames.get_depth_frame()
         number = int(frames.get_frame_number())
         if self._last_number is not None and number > self._last_number + 1:
