@@ -108,6 +108,7 @@ def raw_line(key: str, payload: bytes, encoding: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     import logging
+    import os
     import sys
 
     import zenoh
@@ -131,7 +132,11 @@ def run(args: argparse.Namespace) -> int:
             item = inbox.get(timeout=0.1)
             if item is None:
                 continue
-            print(fmt(*item), flush=True)
+            try:
+                print(fmt(*item), flush=True)
+            except BrokenPipeError:  # `procmem watch | head`: the reader is done, so are we
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+                break
             seen += 1
     if sys.stdout.isatty():
         print(f"{seen} messages", file=sys.stderr)
