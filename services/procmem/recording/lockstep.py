@@ -146,9 +146,20 @@ class AckGate:
         self._pending.append(seq)
         self._last_frame = seq
 
-    def sent_control(self) -> None:
+    def sent_control(self, frame_seq: int) -> None:
+        """Count a published DemoControl; a new-stream mark (-1) is waited for before any frame.
+
+        Voting resets its seq tracking on such a mark; it takes marks and observations on two
+        subscriptions, so without this wait frame 0's observation could overtake the mark.
+        """
         self.controls_sent += 1
         self._file_controls += 1
+        if frame_seq == -1 and self.counts_controls:
+            self._wait_controls()
+
+    def _wait_controls(self) -> None:
+        target = self.base_controls + self.controls_sent
+        self._wait(lambda: self._controls() >= target, f"demonstration mark {target} to be handled")
 
     def drain(self) -> None:
         """Block until the terminal has finished every frame and mark published so far."""
@@ -156,5 +167,4 @@ class AckGate:
         if last >= 0:
             self._wait(self._reached(last), f"the last frame ({last})")
         if self.counts_controls and self._file_controls:
-            target = self.base_controls + self.controls_sent
-            self._wait(lambda: self._controls() >= target, f"demonstration mark {target} to be handled")
+            self._wait_controls()

@@ -14,11 +14,12 @@ import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from procmem import codec, keys
 from procmem.bus import Bus
 from procmem.errors import ConfigError, ProcmemError, RecordingError
-from procmem.messages import Frame
+from procmem.messages import DemoControl, Frame
 from procmem.recording.lockstep import AckGate, Stopped, terminal_service
 from procmem.recording.reader import RecordedMessage, Recording, open_recording
 
@@ -184,11 +185,10 @@ def _play(
         if stop.is_set():
             return
         key = keymap(msg.key)
+        mark = _decoded(rec, msg, DemoControl) if gate is not None and key == control_key else None
         if gate is not None:
             if key == frame_key:
-                gate.before_frame(_frame_seq(rec, msg), options.window)
-            elif key == control_key:
-                gate.sent_control()
+                gate.before_frame(_decoded(rec, msg, Frame).seq, options.window)
         elif options.rate > 0:
             if t0 is None:
                 t0 = (time.monotonic(), msg.log_time_ns)
@@ -199,6 +199,8 @@ def _play(
         topic = keys.topic_for_key(key)
         qos: keys.QosClass = "lossless" if gate is not None or topic is None else topic.qos
         bus.put(key, msg.payload, msg.encoding, qos)
+        if gate is not None and mark is not None:
+            gate.sent_control(mark.frame_seq)
         stats.messages += 1
         stats.bytes += len(msg.payload)
         stats.frames += key == frame_key
@@ -208,12 +210,11 @@ def _play(
         gate.drain()
 
 
-def _frame_seq(rec: Recording, msg: RecordedMessage) -> int:
-    """The seq lockstep waits on; a frame that does not decode would never be acknowledged."""
+def _decoded(rec: Recording, msg: RecordedMessage, cls: type[Any]) -> Any:
+    """A frame or mark lockstep counts; one that does not decode would never be acknowledged."""
     try:
-        frame = codec.decode(msg.payload, msg.encoding, expected=Frame)
+        return codec.decode(msg.payload, msg.encoding, expected=cls)
     except ProcmemError as exc:
         raise RecordingError(
-            f"{rec.path}: the frame logged at {msg.log_time_ns} ns is not a valid Frame: {exc}"
+            f"{rec.path}: the {msg.key} message logged at {msg.log_time_ns} ns is not a valid {cls.SCHEMA}: {exc}"
         ) from None
-    return int(frame.seq)
