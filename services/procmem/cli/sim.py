@@ -23,6 +23,9 @@ from typing import Any
 from procmem.errors import ConfigError
 
 SIZES = ("320x240", "640x480")
+CHUNK_BYTES = 64 << 20
+"""Large chunks: zstd then finds each unchanged pixel run in the previous frames (a 4 MiB chunk
+restarts every ~10 frames at 320x240 and makes files about 1.5x larger)."""
 
 
 def register(sub: Any) -> None:
@@ -106,7 +109,7 @@ def write_simulation(cfg: Any, out: Path, namespace: str = "default") -> int:
     control_key = keys.DEMO_CONTROL.key(namespace)
     tmp = out.with_name(f".{out.name}.partial")
     try:
-        with RecordingWriter(tmp) as writer:
+        with RecordingWriter(tmp, chunk_size=CHUNK_BYTES) as writer:
             for mark in before:
                 writer.write_message(control_key, mark, log_time_ns=mark.stamp_ns)
             for frame, truth in sim.frames():

@@ -44,16 +44,18 @@ class Raster:
 
 
 class Renderer:
-    """Renders instances for one camera; the static table and floor are ray cast once."""
+    """Renders instances for one camera; the table and floor are ray cast once, and the objects
+    standing still are cached as a layer until one of them moves."""
 
     def __init__(self, camera: Camera, light_dir: np.ndarray, ambient: float = 0.45) -> None:
         self.camera = camera
         light = np.asarray(light_dir, np.float64)
         self.light_cam = (camera.rot @ (light / np.linalg.norm(light))).astype(np.float32)
         self.ambient = ambient
-        self._static = self._table()
+        self._table = self._cast_table()
+        self._layer, self._layer_key = self._table, b""
 
-    def _table(self) -> Raster:
+    def _cast_table(self) -> Raster:
         cam = self.camera
         h, w = cam.height, cam.width
         rays = np.stack(np.broadcast_arrays(cam.xn[None, :], cam.yn[:, None], np.float32(1.0)), -1)
@@ -80,19 +82,28 @@ class Renderer:
         cos = np.abs(world[..., 2] / np.linalg.norm(world, axis=-1)).astype(np.float32)
         return Raster(z, rgb, cos, ids, ids)
 
-    def render(self, instances: list[Instance]) -> Raster:
-        """Objects first, then (after saving the arm-free id map) the arm."""
-        s = self._static
-        out = Raster(s.z.copy(), s.rgb.copy(), s.cos.copy(), s.ids.copy(), s.ids)
-        arm_started = False
-        for inst in sorted(instances, key=lambda i: i.ident >= ARM):
-            if inst.ident >= ARM and not arm_started:
-                out.ids_noarm = out.ids.copy()
-                arm_started = True
+    def render(self, still: list[Instance], moving: list[Instance]) -> Raster:
+        """Objects that did not move since the last call come from a cached layer; then the moving
+        objects, then (after saving the arm-free id map) the arm."""
+        key = b"".join(i.pos.tobytes() + i.rot.tobytes() + bytes([i.ident]) for i in still)
+        if key != self._layer_key:
+            layer = self._copy(self._table)
+            for inst in still:
+                self._draw(layer, inst)
+            self._layer, self._layer_key = layer, key
+        out = self._copy(self._layer)
+        objects = [i for i in moving if i.ident < ARM]
+        for inst in objects:
             self._draw(out, inst)
-        if not arm_started:
-            out.ids_noarm = out.ids.copy()
+        out.ids_noarm = out.ids.copy()
+        for inst in moving:
+            if inst.ident >= ARM:
+                self._draw(out, inst)
         return out
+
+    @staticmethod
+    def _copy(r: Raster) -> Raster:
+        return Raster(r.z.copy(), r.rgb.copy(), r.cos.copy(), r.ids.copy(), r.ids_noarm)
 
     def _draw(self, out: Raster, inst: Instance) -> None:
         cam = self.camera
@@ -108,7 +119,8 @@ class Renderer:
         dy = r[0, 1] * xn + r[1, 1] * yn + r[2, 1]
         dz = r[0, 2] * xn + r[1, 2] * yn + r[2, 2]
         o = (-(rot.T @ centre)).astype(np.float32)
-        t, nx, ny, nz = INTERSECT[inst.kind](inst.size, o, dx, dy, dz)
+        with np.errstate(invalid="ignore"):  # inf * 0 in the normals of missed rays, never used
+            t, nx, ny, nz = INTERSECT[inst.kind](inst.size, o, dx, dy, dz)
         zr = out.z[y0:y1, x0:x1]
         hit = t < zr
         if not hit.any():

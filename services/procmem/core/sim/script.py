@@ -19,7 +19,8 @@ from procmem.core.sim.arm import UP, Arm, hand_rotation, rotation_about
 from procmem.core.sim.objects import LEVER, LEVER_TRAVEL, ObjectSpec
 from procmem.messages import IDLE
 
-BASE_SECONDS = {"grasp": 1.4, "move": 1.0, "tilt": 1.2, "put_down": 1.0, "push_down": 0.9, IDLE: 0.4}
+BASE_SECONDS = {"grasp": 1.3, "move": 0.9, "tilt": 1.1, "put_down": 0.9, "push_down": 0.8, IDLE: 0.35}
+"""Mean durations; each execution's is scaled by a random factor in [0.85, 1.2]."""
 
 
 def minjerk(s: float) -> float:
@@ -120,15 +121,9 @@ class Script:
 
     # -- idle ------------------------------------------------------------------------------
     def rest(self, to: np.ndarray | None = None) -> None:
-        """Idle: holding still (small tremor) or, with ``to``, retracting/moving the open hand there."""
+        """Idle: holding still or, with ``to``, retracting/moving the open hand there."""
         if to is None or self.held is not None:
-            p0 = self.hand_pos.copy()
-            jitter = self.rng.normal(0, 0.002, 3)
-
-            def still(s: float) -> None:
-                self.hand_pos = p0 + jitter * np.sin(np.pi * s)
-
-            self._segment(IDLE, None, -1, still)
+            self._segment(IDLE, None, -1, lambda s: None)
             return
         target = np.asarray(to, float)
         rot1 = hand_rotation(self._approach(target))

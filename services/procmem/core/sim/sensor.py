@@ -28,7 +28,7 @@ ANGLE_TERM = (lambda t: (1e-4 * t**2 / (np.pi / 2 - t) ** 2).astype(np.float32))
 """Nguyen's angle term 1e-4 theta^2 / (pi/2 - theta)^2 (theta clipped at 80 deg), tabulated by cos theta"""
 FB8 = 8.0 * CARMINE_VGA[2] * BASELINE_M
 """8 x focal length (VGA pixels) x baseline: depth = FB8 / disparity in 1/8 pixels"""
-FLICKER = 0.005
+FLICKER = 0.002
 """share of pixels that get fresh noise each frame"""
 
 

@@ -102,38 +102,29 @@ class Simulation:
     def stamp_ns(self, seq: int) -> int:
         return EPOCH_NS + round(seq * 1e9 / self.cfg.fps)
 
-    def instances(self, step: Step) -> list[Instance]:
-        out: list[Instance] = []
+    def instances(self, step: Step) -> tuple[list[Instance], list[Instance]]:
+        """(primitives of the objects at rest, primitives of the held object and the arm)."""
+        still: list[Instance] = []
+        moving: list[Instance] = []
         for ident, name in enumerate(self.names, start=1):
             pos, rot = step.poses[name]
+            out = moving if name == step.held else still
             for part, prot in self._parts[name]:
+                size = np.asarray(part.size, np.float32)
                 out.append(
                     Instance(
-                        ident,
-                        part.kind,
-                        np.asarray(part.size, np.float32),
-                        rot @ prot,
-                        pos + rot @ np.asarray(part.offset),
-                        part.material,
+                        ident, part.kind, size, rot @ prot, pos + rot @ np.asarray(part.offset), part.material
                     )
                 )
             if name == "toaster":
                 off = np.asarray(LEVER.offset) - np.array([0.0, 0.0, LEVER_TRAVEL * step.lever])
-                out.append(
-                    Instance(
-                        ident,
-                        LEVER.kind,
-                        np.asarray(LEVER.size, np.float32),
-                        rot,
-                        pos + rot @ off,
-                        LEVER.material,
-                    )
-                )
-        out.extend(self.arm.instances(step.hand_pos, step.hand_rot, step.closure))
-        return out
+                size = np.asarray(LEVER.size, np.float32)
+                out.append(Instance(ident, LEVER.kind, size, rot, pos + rot @ off, LEVER.material))
+        moving.extend(self.arm.instances(step.hand_pos, step.hand_rot, step.closure))
+        return still, moving
 
     def raster(self, seq: int) -> Raster:
-        return self.renderer.render(self.instances(self.script.steps[seq]))
+        return self.renderer.render(*self.instances(self.script.steps[seq]))
 
     def images(self, seq: int) -> tuple[np.ndarray, np.ndarray, Raster]:
         """(BGR uint8, depth uint16 mm, the ideal raster) of frame ``seq``."""
