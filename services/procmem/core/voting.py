@@ -23,7 +23,7 @@ Pair = tuple[str, str]
 Label = Pair | None
 """A frame's label; None is idle (no action, or the hand acts on nothing or is out of view)."""
 
-DEFAULT_WINDOW = 5
+DEFAULT_WINDOW = 9
 DEFAULT_MIN_FRAMES = 4
 """Chosen by measurement (docs/voting.md): ``procmem eval executions`` over window x min-frames."""
 
