@@ -53,6 +53,7 @@ class AckGate:
 
     def __init__(self, bus: Bus, service: str, stall_timeout_s: float, stop: threading.Event) -> None:
         self.service, self.stall_timeout_s, self.stop = service, stall_timeout_s, stop
+        self._bus = bus
         self._cond = threading.Condition()
         self._acks = 0
         self._last: Ack | None = None
@@ -125,13 +126,26 @@ class AckGate:
                 if self._acks != seen:
                     seen, since = self._acks, time.monotonic()
                 elif time.monotonic() - since >= self.stall_timeout_s and not done():
-                    last = self._last
-                    raise TransportError(
-                        f"lockstep: no ack from {self.service} for {self.stall_timeout_s:g} s while waiting "
-                        f"for {what} (last ack: frame_seq={last.frame_seq if last else 'none'}, "
-                        f"controls={last.controls if last else 'none'}); did {self.service} stop or "
-                        "reject that frame?"
-                    )
+                    raise self._stalled(what)
+
+    def _stalled(self, what: str) -> TransportError:
+        """The deadlock guard's one line: what was awaited, the last ack, who upstream is gone."""
+        last = self._last
+        state = f"frame_seq={last.frame_seq}, controls={last.controls}" if last else "none"
+        alive = self._bus.alive_services()
+        upstream = (
+            keys.SERVICES[1 : keys.SERVICES.index(self.service)] if self.service in keys.SERVICES else ()
+        )
+        missing = [s for s in (*upstream, self.service) if s not in alive]
+        cause = (
+            f"not alive: {', '.join(missing)}"
+            if missing
+            else f"did {self.service} or a stage before it reject that input?"
+        )
+        return TransportError(
+            f"lockstep: no ack from {self.service} for {self.stall_timeout_s:g} s while waiting for {what} "
+            f"(last ack: {state}); {cause}"
+        )
 
     def _reached(self, seq: int) -> Callable[[], bool]:
         return lambda: self._watermark() >= seq
