@@ -9,7 +9,8 @@ Each Execution is published once, when it has ended. A DemoControl is held until
 of its ``frame_seq`` has been processed, then the open execution is closed and published and the
 mark is forwarded on ``execution/demo``: the memory sees a demonstration's boundaries exactly where
 they were. A mark with ``frame_seq`` -1 starts a new stream (seq numbering restarts). Observations
-repeated or out of order are dropped and counted; gaps in seq numbers are fine.
+repeated or out of order, or with a target outside its objects, are dropped and counted; gaps in
+seq numbers are fine.
 """
 
 from __future__ import annotations
@@ -78,9 +79,11 @@ class VotingService(Service):
         if obs.seq <= self.last_seq:
             self._drop("repeated" if obs.seq == self.last_seq else "out_of_order", obs.seq)
             return []
-        label = observed_label(obs)
         out = self._release(lambda c: c.frame_seq < obs.seq)  # marks before a frame that never came
-        out += self._publish(self.voter.push(obs.seq, obs.stamp_ns, label))
+        try:
+            out += self._publish(self.voter.push(obs.seq, obs.stamp_ns, observed_label(obs)))
+        except SchemaError as exc:  # seen but unusable: a missing frame for the vote, not for the marks
+            self._drop(exc.kind, obs.seq)
         self.last_seq = obs.seq
         return out + self._release(lambda c: c.frame_seq <= self.last_seq)
 

@@ -162,14 +162,19 @@ def test_acks_count_forwarded_marks_and_everything_emitted() -> None:
     validate_message(acks[-1])
 
 
-def test_bad_input_raises_schema_errors_and_bad_settings_config_errors() -> None:
+def test_bad_input_is_dropped_or_rejected_and_bad_settings_are_config_errors() -> None:
     service = VotingService()
-    bad = dataclasses.replace(observation(0, WATER[0]), target=7)
-    with pytest.raises(SchemaError):
-        service.handle("observation", bad)
     with pytest.raises(SchemaError):
         service.handle("observation", control(0, "start", -1))
     assert service.last_seq == -1
+    # a frame with an impossible target is dropped from the vote but still counts as seen for the marks
+    service.handle("demo/control", control(0, "start", -1))
+    service.handle("demo/control", control(1, "end", 0))
+    bad = dataclasses.replace(observation(0, WATER[0]), target=7)
+    assert summary(feed(service, [("observation", bad)])) == ["end"]
+    unknown = dataclasses.replace(observation(1, WATER[0]), action="juggle")
+    assert feed(service, [("observation", unknown)]) == []
+    assert service.dropped == {"bad_target": 1, "bad_action": 1} and service.last_seq == 1
     with pytest.raises(ConfigError):
         VotingService(window=0)
     with pytest.raises(ConfigError):
