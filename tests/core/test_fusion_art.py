@@ -44,7 +44,7 @@ def test_vigilance_is_inclusive_and_ties_go_to_lowest_index() -> None:
     # m == 0.5 exactly passes (>=); sample 2 then matches the shrunk node 0 with only 1/4
     assert art2.labels_.tolist() == [0, 0, 1]
     twin = FusionART(widths=[2], rho=1.0).fit([np.array([[1.0, 0.0]])])
-    x = twin.code([np.array([1.0, 0.0])])
+    x = [c[0] for c in twin.code([np.array([1.0, 0.0])])]
     assert twin.learn_one(x, exclude=[0]) == (1, True)  # a duplicate node
     assert twin.search(x) == 0 and twin.search(x, exclude=[0]) == 1  # identical nodes: the lowest index
 

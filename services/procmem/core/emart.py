@@ -30,6 +30,7 @@ Pair = tuple[str, str]
 Mode = Literal["seed", "ordered"]
 EPS = 1e-9
 FORMAT = 1
+CACHE = 100_000
 """Version of the ``save`` file layout."""
 
 
@@ -101,6 +102,8 @@ class ProceduralMemory:
         self.confidence_ = np.zeros(0)
         self._index: dict[str, dict[str, int]] = {"o": {}, "a": {}}
         self._lengths: np.ndarray | None = None
+        self._recall_cache: dict[tuple[int, ...], int] = {}
+        """F2 recall searches by (object, action, excluded nodes...), valid until F2 changes."""
 
     # -- sizes ----------------------------------------------------------------------------------
 
@@ -126,9 +129,15 @@ class ProceduralMemory:
         return index.get(label, -1)
 
     def _f1(self, obj: int, act: int) -> list[np.ndarray]:
-        o, a = np.zeros(len(self.objects_)), np.zeros(len(self.actions_))
-        o[obj], a[act] = 1.0, 1.0
-        return [c[0] for c in self.f2_.code([o, a])]
+        """Complement-coded one-hots (built directly: this runs for every execution and cue)."""
+        out = []
+        for hot, n in ((obj, len(self.objects_)), (act, len(self.actions_))):
+            x = np.zeros(2 * n)
+            x[hot] = 1.0
+            x[n:] = 1.0
+            x[n + hot] = 0.0
+            out.append(x)
+        return out
 
     def _decode(self, node: int) -> Pair:
         """F2 -> F1 readout: argmax of each channel's value half."""
@@ -177,7 +186,7 @@ class ProceduralMemory:
             self.demonstrations_.append(1)
         else:
             self.demonstrations_[j] += 1
-        self._lengths = None
+        self._changed()
         if self.forgetting:
             self._prune()
         return j
@@ -197,7 +206,7 @@ class ProceduralMemory:
         y = self._encode(self._learn_executions(voted))
         self.f3_.assign(j, [y])
         self.demonstrations_[j] = len(sequences)
-        self._lengths = None
+        self._changed()
         if self.forgetting:
             self._prune()
         return j
@@ -209,7 +218,11 @@ class ProceduralMemory:
             self.f2_.delete_nodes(weak)
             self.f3_.delete_inputs(0, weak)
             self.confidence_ = np.delete(self.confidence_, weak)
-            self._lengths = None
+            self._changed()
+
+    def _changed(self) -> None:
+        self._lengths = None
+        self._recall_cache.clear()
 
     # -- recall ---------------------------------------------------------------------------------
 
@@ -223,7 +236,14 @@ class ProceduralMemory:
             o, a = self._label(0, str(obj), False), self._label(1, str(act), False)
             if o < 0 or a < 0:
                 continue
-            j = self.f2_.search(self._f1(o, a), rho=self.rho_f2_recall, exclude=nodes)
+            key = (o, a, *nodes)
+            j = self._recall_cache.get(key, -2)
+            if j == -2:
+                if len(self._recall_cache) > CACHE:
+                    self._recall_cache.clear()
+                j = self._recall_cache[key] = self.f2_.search(
+                    self._f1(o, a), rho=self.rho_f2_recall, exclude=nodes
+                )
             if j >= 0:
                 nodes.append(j)
         return nodes
@@ -260,6 +280,9 @@ class ProceduralMemory:
         nodes = self.cue_nodes(cue)
         t, m = self.scores(nodes, mode)
         ok = np.flatnonzero((t > 0) & (m >= self.rho_f3_recall))
+        if top is not None and 0 < top < ok.size:  # keep every node tied with the top-th best
+            kth = np.partition(t[ok], ok.size - top)[ok.size - top]
+            ok = ok[t[ok] >= kth]
         order = ok[np.argsort(-t[ok], kind="stable")][:top]
         return [
             RecallCandidate(
@@ -278,7 +301,7 @@ class ProceduralMemory:
             raise KeyError(f"no procedure {procedure_id}")
         w = self.f3_.weights_[0][procedure_id]
         order = np.argsort(w, kind="stable")
-        return [int(i) for i in order if w[i] > EPS]
+        return order[w[order] > EPS].tolist()
 
     def recall(self, procedure_id: int) -> list[Pair]:
         """The full sequence of a procedure, read out of its F3 weights, in order."""

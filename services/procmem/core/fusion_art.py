@@ -136,7 +136,11 @@ class FusionART:
         t = np.zeros(n)
         m = np.ones((len(self._n), n))
         for k, xk in enumerate(x):
-            inter = l1(np.minimum(self._W[k], xk))
+            nz = np.flatnonzero(xk)
+            if nz.size < xk.size:  # zero inputs add exact zeros: skip them (same sums, bit for bit)
+                inter = l1(np.minimum(self._W[k][:, nz], xk[nz]))
+            else:
+                inter = l1(np.minimum(self._W[k], xk))
             t = t + (inter / (self._alpha[k] + self._norm[k])) * self._gamma[k]
             size = float(self._n[k]) if self._cc[k] else float(l1(xk))
             if size > 0:

@@ -1,0 +1,102 @@
+"""``procmem bench memory``: recognise and learn with 10 .. 10,000 stored procedures.
+
+Examples::
+
+    procmem bench memory
+    procmem bench memory --json --sizes 10,100,1000 --queries 100
+
+Random procedures of 3-8 executions over a vocabulary of ``--objects`` objects and the 5 actions
+(seeded, so every run measures the same memories). At each size: the median and 95th-percentile
+time of ``recognize`` for a 3-execution prefix cue of a stored procedure (top 5 candidates, as the
+service publishes), and of ``learn`` for a new procedure. The memories are built incrementally.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "memory",
+        help="recognise/learn timings with 10..10,000 stored procedures",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--sizes", default="10,100,1000,10000", help="comma-separated procedure counts")
+    p.add_argument("--queries", type=int, default=200, help="recognitions timed per size")
+    p.add_argument("--learns", type=int, default=50, help="learns timed per size")
+    p.add_argument("--objects", type=int, default=40, help="object vocabulary size")
+    p.add_argument("--mode", choices=("seed", "ordered"), default="seed", help="recall mode")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import json
+    import time
+
+    import numpy as np
+
+    from procmem.core.emart import ProceduralMemory
+    from procmem.errors import ConfigError
+    from procmem.messages import ACTIONS
+
+    try:
+        sizes = sorted(int(s) for s in args.sizes.split(","))
+    except ValueError:
+        raise ConfigError("--sizes", args.sizes, "use comma-separated integers") from None
+    if not sizes or sizes[0] < 1 or args.queries < 1 or args.learns < 1:
+        raise ConfigError("--sizes/--queries/--learns", args.sizes, "use positive numbers")
+    rng = np.random.default_rng(args.seed)
+    objects = [f"object{i}" for i in range(args.objects)]
+
+    def procedure() -> list[tuple[str, str]]:
+        n = int(rng.integers(3, 9))
+        return [(objects[rng.integers(len(objects))], ACTIONS[rng.integers(len(ACTIONS))]) for _ in range(n)]
+
+    mem = ProceduralMemory(mode=args.mode)
+    stored: list[list[tuple[str, str]]] = []
+    rows = []
+    for size in sizes:
+        while len(stored) < size:
+            stored.append(procedure())
+            mem.learn(stored[-1], f"p{len(stored)}")
+        cues = [stored[rng.integers(len(stored))][:3] for _ in range(args.queries)]
+        rec = []
+        for cue in cues:
+            t0 = time.perf_counter()
+            mem.recognize(cue, top=5)
+            rec.append(time.perf_counter() - t0)
+        learn = []
+        for _ in range(args.learns):
+            seq = procedure()
+            t0 = time.perf_counter()
+            mem.learn(seq)
+            learn.append(time.perf_counter() - t0)
+            stored.append(seq)
+        rows.append(
+            {
+                "procedures": size,
+                "executions": mem.n_executions,
+                "recognize_ms_median": 1e3 * float(np.median(rec)),
+                "recognize_ms_p95": 1e3 * float(np.percentile(rec, 95)),
+                "learn_ms_median": 1e3 * float(np.median(learn)),
+                "learn_ms_p95": 1e3 * float(np.percentile(learn, 95)),
+            }
+        )
+    if args.json:
+        print(json.dumps({"mode": args.mode, "objects": args.objects, "rows": rows}, indent=1))
+        return 0
+    print(f"mode {args.mode}, {args.objects} objects x {len(ACTIONS)} actions, 3-8 executions each")
+    print(
+        f"{'procedures':>10} {'F2 nodes':>8} {'recognize ms':>13} {'(p95)':>7} {'learn ms':>9} {'(p95)':>7}"
+    )
+    for r in rows:
+        print(
+            f"{r['procedures']:>10} {r['executions']:>8} {r['recognize_ms_median']:>13.3f} "
+            f"{r['recognize_ms_p95']:>7.3f} {r['learn_ms_median']:>9.3f} {r['learn_ms_p95']:>7.3f}"
+        )
+    return 0
