@@ -294,6 +294,7 @@ def test_eval_executions_scores_recordings_against_their_truth(tmp_path: Path) -
     report = eval_json("--recordings", str(tmp_path / "*.mcap"))
     clean, blip = report["recordings"]
     assert clean["exact"] and clean["edit"] == 1.0 and clean["marks_in_order"]
+    assert clean["frame_accuracy"] == 1.0
     assert [tuple(s[0]) for s in clean["truth"]] == WATER
     assert clean["executions"] == clean["truth"]
     assert not blip["exact"] and blip["edit"] == pytest.approx(2 / 3)
@@ -304,6 +305,7 @@ def test_eval_executions_scores_recordings_against_their_truth(tmp_path: Path) -
     flipped = eval_json("--recordings", str(tmp_path / "a-*.mcap"), "--flip", "0.1", "--seed", "3")
     assert flipped == eval_json("--recordings", str(tmp_path / "a-*.mcap"), "--flip", "0.1", "--seed", "3")
     assert flipped["summary"]["exact"] == 1 and min(flipped["recordings"][0]["vote_share"]) < 1.0
+    assert 0.8 < flipped["summary"]["frame_accuracy"] < 0.97
 
 
 def test_eval_executions_errors_are_one_line(tmp_path: Path) -> None:

@@ -68,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
         "exact": sum(r["exact"] for r in rows),
         "exact_fraction": sum(r["exact"] for r in rows) / len(rows),
         "edit": sum(r["edit"] for r in rows) / len(rows),
+        "frame_accuracy": sum(r["frame_accuracy"] for r in rows) / len(rows),
         **{f"f1@{round(k * 100)}": core.f1_score(*counts[k]) for k in OVERLAPS},
         "marks_in_order": all(r["marks_in_order"] for r in rows),
     }
@@ -94,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"    truth:     {_pairs(r['truth'])}\n    predicted: {_pairs(r['executions'])}")
     print(
         f"exact {summary['exact']}/{summary['recordings']} ({summary['exact_fraction']:.1%}), "
-        f"edit {summary['edit']:.4f}, "
+        f"edit {summary['edit']:.4f}, frames right before voting {summary['frame_accuracy']:.1%}, "
         + ", ".join(f"F1@{round(k * 100)} {summary[f'f1@{round(k * 100)}']:.4f}" for k in OVERLAPS)
         + ("" if summary["marks_in_order"] else ", MARKS OUT OF ORDER")
     )
@@ -137,6 +138,7 @@ def _evaluate(path: Path, args: argparse.Namespace, params: dict[str, int], buil
     pipeline = InProcessPipeline(services)
     truth: list[messages.GroundTruth] = []
     marks: list[messages.DemoControl] = []
+    observed: list[messages.Observation] = []
     out: list[Any] = []
     wanted = {keys.TRUTH.suffix, keys.DEMO_CONTROL.suffix} | ({keys.FRAME.suffix} if build else set())
     with open_recording(path) as rec:
@@ -148,7 +150,9 @@ def _evaluate(path: Path, args: argparse.Namespace, params: dict[str, int], buil
             if isinstance(msg, messages.GroundTruth):
                 truth.append(msg)
                 if build is None:
-                    out += pipeline.feed(keys.OBSERVATION.suffix, _observation(msg, args.flip, rng))
+                    obs = _observation(msg, args.flip, rng)
+                    observed.append(obs)
+                    out += pipeline.feed(keys.OBSERVATION.suffix, obs)
             elif isinstance(msg, messages.DemoControl):
                 marks.append(msg)
                 out += pipeline.feed(suffix, msg)
@@ -157,6 +161,7 @@ def _evaluate(path: Path, args: argparse.Namespace, params: dict[str, int], buil
     pipeline.close()
     if not truth:
         raise RecordingError(f"{path}: no ground truth on procmem/*/truth")
+    observed += [p.msg for p in out if p.key == keys.OBSERVATION.suffix]
     executions = [p.msg for p in out if p.key == keys.EXECUTION.suffix]
     forwarded = [p.msg for p in out if p.key == keys.EXECUTION_DEMO.suffix]
     predicted = [((e.object, e.action), e.first_seq, e.last_seq) for e in executions]
@@ -169,10 +174,31 @@ def _evaluate(path: Path, args: argparse.Namespace, params: dict[str, int], buil
         "executions": [[list(lab), a, b] for lab, a, b in predicted],
         "vote_share": [e.vote_share for e in executions],
         "exact": labels == truth_labels,
+        "frame_accuracy": frame_accuracy(truth, observed),
         "edit": core.edit_score(labels, truth_labels),
         "f1_counts": {str(k): list(core.f1_counts(predicted, expected, k)) for k in OVERLAPS},
         "marks_in_order": forwarded == marks,
     }
+
+
+def frame_accuracy(truth: list[Any], observed: list[Any]) -> float:
+    """Share of frames whose observed (object, action) or idle is the truth's (before voting)."""
+    from procmem.errors import ProcmemError
+    from procmem.voting import observed_label
+
+    def label(obs: Any) -> Any:
+        try:
+            return observed_label(obs)
+        except ProcmemError:
+            return "invalid"
+
+    seen = {o.seq: label(o) for o in observed}
+    right = sum(seen.get(t.seq, "missing") == _truth_label(t) for t in truth)
+    return right / len(truth)
+
+
+def _truth_label(t: Any) -> Any:
+    return None if t.action == "idle" or t.object is None else (t.object, t.action)
 
 
 def truth_segments(truth: list[Any]) -> list[Any]:
@@ -180,7 +206,8 @@ def truth_segments(truth: list[Any]) -> list[Any]:
     segments: list[list[Any]] = []
     last_key = None
     for t in truth:
-        key = None if t.action == "idle" or t.object is None else (t.object, t.action, t.execution)
+        label = _truth_label(t)
+        key = None if label is None else (*label, t.execution)
         if key is not None and key == last_key:
             segments[-1][2] = t.seq
         elif key is not None:
@@ -195,7 +222,7 @@ def _observation(t: Any, flip: float, rng: Any) -> Any:
     from procmem.tasks import OBJECTS
 
     objects = [messages.ObjectLabel(label=o.label, score=1.0, box=list(o.box)) for o in t.objects]
-    label = None if t.action == messages.IDLE or t.object is None else (t.object, t.action)
+    label = _truth_label(t)
     draw, pick = rng.random(), int(rng.integers(len(OBJECTS) * len(messages.ACTIONS)))
     if draw < flip:
         vocabulary = [None, *((o, a) for o in OBJECTS for a in messages.ACTIONS)]
