@@ -126,3 +126,18 @@ def test_duration_ends_the_recording_with_a_finished_file(router: Router, tmp_pa
     assert proc.returncode == 0, err
     assert "recorded 0 messages" in out
     assert not open_recording(path).truncated
+
+
+def test_keys_select_what_is_recorded_even_acks(router: Router, tmp_path: Path) -> None:
+    path = tmp_path / "keys.mcap"
+    cfg = BusConfig(connect=(router.endpoint,), namespace="test")
+    ack = m.Ack(seq=0, service="x", frame_seq=0, controls=None, emitted=None)
+    with recorder(router, path, "--keys", "frame", "--keys", "ack/**") as proc, Bus(cfg, "pub") as bus:
+        publish(bus, traffic(3))  # a mark (not selected) and three frames
+        bus.publish_to(bus.key("ack/x"), ack)
+        assert wait_for(lambda: len(readable(path)) == 4, 15.0)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=15)
+    assert proc.returncode == 0, err
+    keys = [g.key for g in open_recording(path).messages()]
+    assert keys == ["procmem/test/frame"] * 3 + ["procmem/test/ack/x"]
