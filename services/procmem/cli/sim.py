@@ -9,6 +9,7 @@ Stamps start at a fixed epoch, so the same arguments give a byte-identical file.
 Examples::
 
     procmem sim --list
+    procmem sim --contact-sheet docs/contact-sheet.png --seed 1
     procmem sim --scenario water-flower --seed 1 --fps 15 --out water.mcap
     procmem sim --scenario toast-bread --seed 11 --fps 15 --executions 2 --out cue.mcap
     procmem sim --scenario random --seed 3 --fps 15 --distractors 2 --executions 30 --out random.mcap
@@ -50,6 +51,9 @@ def register(sub: Any) -> None:
         "--executions", type=int, help="tasks: only the first K executions (a cue); random: how many (24)"
     )
     p.add_argument("--namespace", default="default", help="key namespace inside the file (default)")
+    p.add_argument(
+        "--contact-sheet", type=Path, metavar="PNG", help="write a contact sheet of the four tasks (--seed)"
+    )
     p.set_defaults(func=run)
 
 
@@ -86,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
         for name in SCENARIOS:
             print(name)
         return 0
+    if args.contact_sheet is not None:
+        return write_sheet(args.contact_sheet, args.seed)
     if args.out is None:
         raise ConfigError("--out", None, "give the output file")
     cfg = sim_config(args)
@@ -125,3 +131,20 @@ def write_simulation(cfg: Any, out: Path, namespace: str = "default") -> int:
     finally:
         tmp.unlink(missing_ok=True)
     return len(sim)
+
+
+def write_sheet(path: Path, seed: int) -> int:
+    import cv2
+
+    from procmem.core.sim.sheet import contact_sheet
+    from procmem.errors import RecordingError
+
+    sheet = contact_sheet(seed)
+    try:
+        ok = cv2.imwrite(str(path), sheet)
+    except cv2.error:
+        ok = False
+    if not ok:
+        raise RecordingError(f"cannot write {path}")
+    print(f"{path}: {sheet.shape[1]}x{sheet.shape[0]}")
+    return 0

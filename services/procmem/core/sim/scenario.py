@@ -138,11 +138,11 @@ def random_scene(rng: np.random.Generator, distractors: int) -> dict[str, Placed
 
 
 def perform_random(script: Script, rng: np.random.Generator, executions: int) -> None:
-    """Episodes (grasp, 1-3 of move/tilt, put_down; or push_down) until ``executions`` are done."""
+    """Episodes (grasp, move, 0-2 of tilt/move, put_down; or push_down) until ``executions`` are done."""
     done = 0
     script.rest()
     while done < executions:
-        if "toaster" in script.objects and rng.random() < 0.2:
+        if "toaster" in script.objects and rng.random() < 0.3:
             script.lever = 0.0
             script.rest(script.hover_lever())
             script.push_down(done)
@@ -155,14 +155,14 @@ def perform_random(script: Script, rng: np.random.Generator, executions: int) ->
         done += 1
         script.rest()
         for k in range(int(rng.integers(1, 4))):
-            if k == 0 or rng.random() < 0.5:
+            if k > 0 and rng.random() < 0.6:
+                toward = script.objects[name].pos[:2] + rng.normal(0, 1, 2)
+                script.tilt(name, toward, done)
+            else:
                 dest = free_spot(rng, script.objects, script.objects[name].spec.radius, skip=name)
                 if dest is None:
                     continue
                 script.move(name, dest, done)
-            else:
-                toward = script.objects[name].pos[:2] + rng.normal(0, 1, 2)
-                script.tilt(name, toward, done)
             done += 1
             script.rest()
         script.put_down(name, 0.0, done)

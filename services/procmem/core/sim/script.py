@@ -19,7 +19,7 @@ from procmem.core.sim.arm import UP, Arm, hand_rotation, rotation_about
 from procmem.core.sim.objects import LEVER, LEVER_TRAVEL, ObjectSpec
 from procmem.messages import IDLE
 
-BASE_SECONDS = {"grasp": 1.3, "move": 0.9, "tilt": 1.1, "put_down": 0.9, "push_down": 0.8, IDLE: 0.35}
+BASE_SECONDS = {"grasp": 1.6, "move": 1.0, "tilt": 1.1, "put_down": 0.9, "push_down": 0.8, IDLE: 0.35}
 """Mean durations; each execution's is scaled by a random factor in [0.85, 1.2]."""
 
 
