@@ -112,37 +112,39 @@ def stream(
     *,
     loop: bool = False,
 ) -> CaptureStats:
-    """Publish ``source``'s items on their deadlines until it ends or ``stop`` is set."""
+    """Publish ``source``'s items on their deadlines until it ends or ``stop`` is set.
+
+    The schedule is anchored when the first timed item is ready (opening and the first read are
+    not counted as lateness); stamps run from the epoch at start on the monotonic clock.
+    """
     stats = CaptureStats()
     items = _Lookahead(looped(source, loop))
-    t0, epoch0 = time.monotonic_ns(), time.time_ns()
-    next_report = t0 + int(report_s * 1e9)
+    clock0, epoch0 = time.monotonic_ns(), time.time_ns()
+    schedule0: int | None = None
+    next_report = clock0 + int(report_s * 1e9)
     last_frame = -1
-    first = True
     while not stop.is_set():
         item = items.pop()
         if item is None:
             break
-        if first and item.kind != "control":
+        if stats.frames == stats.controls == stats.late == 0 and item.kind != "control":
             # Every stream starts with a mark at frame_seq -1, so downstream sees seq restart at 0.
-            publish(
-                keys.DEMO_CONTROL,
-                DemoControl(seq=0, stamp_ns=epoch0, command="reset", task=source.name, frame_seq=-1),
-            )
+            reset = DemoControl(seq=0, stamp_ns=epoch0, command="reset", task=source.name, frame_seq=-1)
+            publish(keys.DEMO_CONTROL, reset)
             stats.controls += 1
-        first = False
         if item.offset_ns is not None:
-            if item.kind == "frame":
-                successor = items.next_frame_offset()
-                if successor is not None and time.monotonic_ns() >= t0 + successor:
-                    stats.late += 1
-                    continue
-            wait_ns = t0 + item.offset_ns - time.monotonic_ns()
+            successor = items.next_frame_offset() if item.kind == "frame" else None
+            if schedule0 is None:
+                schedule0 = time.monotonic_ns() - item.offset_ns
+            elif successor is not None and time.monotonic_ns() >= schedule0 + successor:
+                stats.late += 1
+                continue
+            wait_ns = schedule0 + item.offset_ns - time.monotonic_ns()
             if wait_ns > 0 and stop.wait(wait_ns / 1e9):
                 break
         msg = item.produce()
         now = time.monotonic_ns()
-        stamp = epoch0 + (now - t0)
+        stamp = epoch0 + (now - clock0)
         if isinstance(msg, Frame):
             publish(keys.FRAME, dataclasses.replace(msg, seq=stats.frames, stamp_ns=stamp))
             last_frame = stats.frames
@@ -152,10 +154,10 @@ def stream(
             publish(keys.DEMO_CONTROL, mark)
             stats.controls += 1
         if now >= next_report:
-            stats.elapsed_s, stats.source_dropped = (now - t0) / 1e9, source.dropped
+            stats.elapsed_s, stats.source_dropped = (now - clock0) / 1e9, source.dropped
             log.info("capture: %s", stats.line())
             next_report = now + int(report_s * 1e9)
-    stats.elapsed_s = (time.monotonic_ns() - t0) / 1e9
+    stats.elapsed_s = (time.monotonic_ns() - clock0) / 1e9
     stats.source_dropped = source.dropped
     return stats
 

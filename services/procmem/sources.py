@@ -136,6 +136,39 @@ class SimSource:
         pass
 
 
+class TumSource:
+    """A TUM RGB-D sequence folder (read by ``procmem.importers``) at its recorded timing or ``fps``.
+
+    Intrinsics follow the folder name (``freiburg1``/``2``/``3``; fr2 when it names none).
+    """
+
+    def __init__(self, path: str, fps: float | None = None) -> None:
+        import re
+
+        self.name = f"tum:{path}"
+        self.dropped = 0
+        self._folder = Path(path)
+        found = re.search(r"freiburg([123])", self._folder.resolve().name)
+        self._camera = f"fr{found.group(1)}" if found else "fr2"
+        self._period = None if fps is None else _period_ns(fps)
+        next(self._frames())  # lists, association and the first images are checked before capture starts
+
+    def _frames(self) -> Iterator[Frame]:
+        from procmem.importers import read_tum
+
+        return read_tum(self._folder, self._camera)
+
+    def items(self) -> Iterator[Item]:
+        first: int | None = None
+        for k, frame in enumerate(self._frames()):
+            first = frame.stamp_ns if first is None else first
+            offset = frame.stamp_ns - first if self._period is None else k * self._period
+            yield Item("frame", offset, _ready(frame))
+
+    def close(self) -> None:
+        pass
+
+
 class RealSenseSource:
     """An Intel RealSense camera through pyrealsense2: colour bgr8 with depth aligned to it."""
 
@@ -204,15 +237,10 @@ def open_source(spec: str, fps: float | None = None) -> Source:
     kind, _, rest = spec.partition(":")
     if kind == "mcap" and rest:
         return McapSource(rest, fps)
+    if kind == "tum" and rest:
+        return TumSource(rest, fps)
     if kind == "sim" and rest:
         return SimSource(rest, fps)
     if kind == "realsense" and not rest:
         return RealSenseSource(fps)
     raise ConfigError("--source", spec, f"use {SPECS}")
-
-
-def _check_dir(path: str) -> Path:
-    p = Path(path)
-    if not p.is_dir():
-        raise SourceError(f"{path}: not a directory")
-    return p

@@ -22,7 +22,7 @@ from procmem.frames import frame_arrays, make_frame
 from procmem.messages import DemoControl, Frame
 from procmem.recording.writer import RecordingWriter
 from procmem.sources import Item, McapSource, SimSource, open_source
-from tests.conftest import Router, procmem_cmd
+from tests.conftest import FIXTURES, Router, procmem_cmd
 
 T0 = 1_700_000_000_000_000_000
 ENV = {**os.environ, "PROCMEM_LOG": "info"}
@@ -286,14 +286,15 @@ def test_the_renderer_is_a_live_source_with_its_demonstration_marks() -> None:
 
 
 def test_a_renderer_slower_than_the_rate_drops_frames_instead_of_falling_behind() -> None:
-    started = time.monotonic()
-    out, stats = first_frames(SimSource("sort-toys:3", fps=200.0), 4)
-    elapsed_s = time.monotonic() - started
+    out, stats = first_frames(SimSource("sort-toys:3", fps=400.0), 6)
     frames = [m for m in out if isinstance(m, Frame)]
-    assert [f.seq for f in frames] == [0, 1, 2, 3]
-    # each render takes far more than 5 ms: the frames due meanwhile are skipped, never rendered
-    assert stats.late >= 4
-    assert stats.late + stats.frames <= elapsed_s * 200 + 2
+    assert [f.seq for f in frames] == list(range(6))
+    # A render takes longer than 2.5 ms: the frames due meanwhile are skipped (never rendered), so
+    # the frame published last is the one due a render ago, not the 6th of the scenario.
+    assert stats.late >= 1
+    due = stats.elapsed_s * 400
+    longest_render = max(b.stamp_ns - a.stamp_ns for a, b in zip(frames, frames[1:], strict=False)) / 1e9
+    assert due - longest_render * 400 - 3 <= stats.late + stats.frames <= due + 2, (stats, due)
 
 
 @pytest.mark.parametrize(
@@ -303,3 +304,28 @@ def test_a_renderer_slower_than_the_rate_drops_frames_instead_of_falling_behind(
 def test_bad_sim_specs_are_config_errors(spec: str, message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         open_source(spec)
+
+
+def test_the_process_publishes_a_tum_folder_as_a_camera(router: Router) -> None:
+    with Bus(BusConfig(connect=(router.endpoint,), namespace="test"), "test") as listener:
+        inbox = Inbox()
+        listener.subscribe([f"{keys.ROOT}/test/**"], inbox)
+        spec = f"tum:{FIXTURES / 'tum'}"
+        proc = subprocess.run(
+            procmem_cmd(
+                "run", "capture", "--source", spec, "-e", router.endpoint, "-n", "test", "--fps", "10"
+            ),
+            capture_output=True,
+            text=True,
+            env=ENV,
+            timeout=30,
+        )
+        got = received(inbox)
+    assert proc.returncode == 0, proc.stderr
+    assert [(m.command, m.frame_seq, m.task) for m in got["demo/control"]] == [("reset", -1, spec)]
+    frames = got["frame"]
+    assert [f.seq for f in frames] == [0, 1]
+    assert {(f.width, f.height, f.depth_scale, f.fx, f.frame_id) for f in frames} == {
+        (640, 480, 5000.0, 520.9, "tum_fr2")
+    }
+    assert 0.05 < (frames[1].stamp_ns - frames[0].stamp_ns) / 1e9 < 0.3  # one 100 ms period, loosely
