@@ -119,8 +119,7 @@ class Renderer:
         dy = r[0, 1] * xn + r[1, 1] * yn + r[2, 1]
         dz = r[0, 2] * xn + r[1, 2] * yn + r[2, 2]
         o = (-(rot.T @ centre)).astype(np.float32)
-        with np.errstate(invalid="ignore"):  # inf * 0 in the normals of missed rays, never used
-            t, nx, ny, nz = INTERSECT[inst.kind](inst.size, o, dx, dy, dz)
+        t, nx, ny, nz = INTERSECT[inst.kind](inst.size, o, dx, dy, dz)
         zr = out.z[y0:y1, x0:x1]
         hit = t < zr
         if not hit.any():

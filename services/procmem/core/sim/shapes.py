@@ -10,13 +10,24 @@ so a primitive costs only the pixels of its screen rectangle.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
 Kind = Literal["box", "cylinder", "ellipsoid"]
 Hit = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 INF = np.float32(np.inf)
+
+
+def _quiet(fn: Callable[..., Hit]) -> Callable[..., Hit]:
+    """Rays that miss give inf * 0 = nan in unused normals: keep numpy quiet about it."""
+
+    def wrapped(*args: Any) -> Hit:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return fn(*args)
+
+    wrapped.__doc__ = fn.__doc__
+    return wrapped
 
 
 def _front_root(a: np.ndarray, b: np.ndarray, c: np.ndarray | float) -> np.ndarray:
@@ -27,6 +38,7 @@ def _front_root(a: np.ndarray, b: np.ndarray, c: np.ndarray | float) -> np.ndarr
     return np.where((disc >= 0) & (t > 0), t, INF)
 
 
+@_quiet
 def ellipsoid(size: np.ndarray, o: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray) -> Hit:
     """Ellipsoid with semi-axes ``size`` centred at the origin."""
     ia, ib, ic = 1.0 / size
@@ -38,6 +50,7 @@ def ellipsoid(size: np.ndarray, o: np.ndarray, dx: np.ndarray, dy: np.ndarray, d
     return t, (o[0] + t * dx) * ia * ia, (o[1] + t * dy) * ib * ib, (o[2] + t * dz) * ic * ic
 
 
+@_quiet
 def box(size: np.ndarray, o: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray) -> Hit:
     """Axis-aligned box with half extents ``size`` centred at the origin (slab method)."""
     near = []
@@ -57,6 +70,7 @@ def box(size: np.ndarray, o: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.
     return t, normals[0], normals[1], normals[2]
 
 
+@_quiet
 def cylinder(size: np.ndarray, o: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray) -> Hit:
     """Closed cylinder along z: ``size`` = (radius, radius, half height), centred at the origin."""
     r, hh = float(size[0]), float(size[2])
