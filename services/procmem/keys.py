@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import re
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 from procmem import messages
 from procmem.errors import ConfigError
@@ -33,7 +33,7 @@ class Topic:
     """A key suffix, the message type it carries, its QoS class, who publishes and who listens."""
 
     suffix: str
-    message: type
+    message: type[Any]
     qos: QosClass
     publisher: str
     subscribers: tuple[str, ...]
