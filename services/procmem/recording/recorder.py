@@ -48,6 +48,18 @@ def resolve_exprs(exprs: list[str] | None, namespace: str) -> list[str]:
     return [e if e.startswith(f"{keys.ROOT}/") else f"{keys.ROOT}/{namespace}/{e}" for e in exprs]
 
 
+def subscription(exprs: list[str], namespace: str) -> str:
+    """One key expression covering ``exprs``.
+
+    Zenoh runs each subscription's callbacks on its own thread, so samples of two subscriptions
+    can be queued out of publication order; one subscription (filtered here) keeps the order.
+    """
+    if len(exprs) == 1:
+        return exprs[0]
+    prefix = f"{keys.ROOT}/{namespace}/"
+    return f"{prefix}**" if all(e.startswith(prefix) for e in exprs) else f"{keys.ROOT}/**"
+
+
 def is_procmem(encoding: str) -> bool:
     """Does the sample carry a procmem message encoding of a known type?"""
     try:
@@ -72,19 +84,24 @@ def record(
     """
     import zenoh
 
+    from procmem.recording.reader import key_matcher
+
     exprs = resolve_exprs(key_exprs, bus.cfg.namespace)
+    wanted = key_matcher(exprs)
     ack_prefix = f"{keys.ROOT}/{bus.cfg.namespace}/ack/"
     samples: queue.SimpleQueue[tuple[str, bytes, str, int]] = queue.SimpleQueue()
 
     def listener(sample: zenoh.Sample) -> None:
-        samples.put((str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), time.time_ns()))
+        key = str(sample.key_expr)
+        if wanted(key):
+            samples.put((key, sample.payload.to_bytes(), str(sample.encoding), time.time_ns()))
 
     stats = RecordStats(Path(path))
     with RecordingWriter(path) as writer:
         writer.flush()  # the header reaches the disk at once: an early crash leaves an MCAP file
         session = bus.session
         assert session is not None, "bus is not open"
-        subscribers = [session.declare_subscriber(e, listener) for e in exprs]
+        subscriber = session.declare_subscriber(subscription(exprs, bus.cfg.namespace), listener)
         bus.alive()
         log.info("recording %s to %s", ", ".join(exprs), path)
         began = time.monotonic()
@@ -103,8 +120,7 @@ def record(
                     writer.flush()
                     last_flush = time.monotonic()
         finally:
-            for sub in subscribers:
-                sub.undeclare()
+            subscriber.undeclare()
             while not samples.empty():  # what arrived before the undeclare is kept
                 last_ns = _write(writer, stats, sequences, samples.get(), last_ns, ack_prefix, key_exprs)
             stats.seconds = time.monotonic() - began
