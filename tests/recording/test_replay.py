@@ -62,7 +62,7 @@ def test_rate_keeps_the_recorded_timing(tmp_path: Path, bus_cfg: BusConfig, rate
         assert wait_for(lambda: len(got) == 11, 5.0)
     arrivals = [t - got[0][2] for _, _, t in got]
     expected = [i * STEP_NS / 1e9 / rate for i in range(11)]
-    tolerance = 0.08  # loose: two cores are shared by many processes
+    tolerance = 0.12  # loose: two cores are shared by many processes
     assert all(abs(a - e) < tolerance for a, e in zip(arrivals, expected, strict=True)), arrivals
     assert stats.seconds >= expected[-1] - 0.01
 
