@@ -102,6 +102,7 @@ class ProceduralMemory:
         self.confidence_ = np.zeros(0)
         self._index: dict[str, dict[str, int]] = {"o": {}, "a": {}}
         self._lengths: np.ndarray | None = None
+        self._transposed: np.ndarray | None = None
         self._recall_cache: dict[tuple[int, ...], int] = {}
         """F2 recall searches by (object, action, excluded nodes...), valid until F2 changes."""
 
@@ -221,7 +222,7 @@ class ProceduralMemory:
             self._changed()
 
     def _changed(self) -> None:
-        self._lengths = None
+        self._lengths = self._transposed = None
         self._recall_cache.clear()
 
     # -- recall ---------------------------------------------------------------------------------
@@ -255,17 +256,22 @@ class ProceduralMemory:
         if not nodes or n3 == 0:
             return np.zeros(n3), np.ones(n3)
         idx = np.asarray(nodes, dtype=np.int64)
-        yc = self._encode(nodes)[idx]
-        w = self.f3_.weights_[0][:, idx]
+        yc = self._encode(nodes)[idx][:, None]
+        w = self._by_execution()[idx]  # (cue steps, procedures), contiguous rows
         if mode == "seed":
-            inter = np.minimum(w, yc).sum(axis=1)
+            inter = np.minimum(w, yc).sum(axis=0)
             return inter / (self.alpha_f3 + self.f3_.norms(0)), inter / yc.sum()
         lengths = self.lengths()
-        pad = (1.0 - self.tau) ** np.maximum(lengths - len(nodes), 0)
-        yhat = yc[None, :] * pad[:, None]
-        on = w > EPS
-        inter = np.where(on, np.minimum(yhat, w) + np.minimum(1.0 - yhat, 1.0 - w), 0.0).sum(axis=1)
+        yhat = yc * (1.0 - self.tau) ** np.maximum(lengths - len(nodes), 0)
+        term = np.minimum(yhat, w) + np.minimum(1.0 - yhat, 1.0 - w)
+        inter = (term * (w > EPS)).sum(axis=0)
         return inter / (self.alpha_f3 + lengths), inter / len(nodes)
+
+    def _by_execution(self) -> np.ndarray:
+        """F3 weights transposed (F2 node -> every procedure), cached until the next learning."""
+        if self._transposed is None:
+            self._transposed = np.ascontiguousarray(self.f3_.weights_[0].T)
+        return self._transposed
 
     def lengths(self) -> np.ndarray:
         """Steps stored in each procedure (nonzero F3 weights), cached until the next learning."""
