@@ -20,7 +20,9 @@ from pathlib import Path
 
 import pytest
 
+from procmem.bus import wait_for
 from procmem.launcher import Launcher, LaunchError
+from procmem.launcher.health import tokens_on_bus
 from tests.conftest import FIXTURES, Router, free_port, procmem_cmd
 
 PROJECT = FIXTURES / "launcher" / "compose.yaml"
@@ -144,6 +146,17 @@ def test_port_in_use_is_one_clear_line(project_env: dict[str, str], router: Rout
     assert "alpha started" not in done.stdout
 
 
+def test_services_already_on_the_bus_are_refused(project_env: dict[str, str], router: Router) -> None:
+    """A router of the same namespace on the port would make our failing router look healthy."""
+    env = {**project_env, "TEST_PORT": str(router.port), "TEST_NAMESPACE": "default"}
+    # zenoh.open in router mode listens ~0.5 s (scouting delay) before the router declares its token.
+    assert wait_for(lambda: "procmem/default/alive/router" in tokens_on_bus((router.endpoint,)), 10)
+    up = Launcher(PROJECT, env=env, output=io.StringIO())
+    with pytest.raises(LaunchError, match=r"already running on tcp/127.0.0.1:\d+: router \("), up:
+        pass
+    assert up.status() == {}
+
+
 def test_api_raises_launch_error_and_leaves_nothing_running(
     project_env: dict[str, str], router: Router
 ) -> None:
@@ -164,9 +177,13 @@ services:
   stubborn:
     command: ["/bin/sh", "-c", "trap '' TERM; echo ready; while true; do sleep 0.1; done"]
     stop_grace_period: 300ms
+  init:
+    command: ["/bin/sh", "-c", "echo init done"]
   quitter:
     command: ["/bin/sh", "-c", "sleep 0.3; echo bye; exit 5"]
-    depends_on: [stubborn]
+    depends_on:
+      stubborn: {condition: service_started}
+      init: {condition: service_completed_successfully}
 """
     )
     done = subprocess.run(
@@ -174,7 +191,8 @@ services:
     )
     assert done.returncode == 5, done.stdout + done.stderr
     lines = done.stdout.splitlines()
-    assert "stubborn | ready" in lines and "quitter  | bye" in lines
+    assert "stubborn | ready" in lines and "quitter  | bye" in lines  # a finished init job does not abort
+    assert index(lines, "init exited with code 0") < index(lines, "quitter started")
     assert index(lines, "quitter exited with code 5") < index(
         lines, "stubborn did not stop in 0.3 s; killing it"
     )

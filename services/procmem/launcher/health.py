@@ -91,6 +91,21 @@ class AliveWatcher:
         self._session = self._subscriber = None
 
 
+def tokens_on_bus(connect: tuple[str, ...], timeout_s: float = 2.0) -> set[str]:
+    """The liveliness tokens a fresh session sees now (empty if nothing answers at ``connect``)."""
+    from procmem.bus import BusConfig, open_session
+
+    try:
+        session = open_session(BusConfig(connect=connect, connect_timeout_ms=int(timeout_s * 1000)))
+    except TransportError:
+        return set()
+    try:
+        replies = session.liveliness().get(ALIVE_ALL, timeout=timeout_s)
+        return {str(r.ok.key_expr) for r in replies if r.ok is not None}
+    finally:
+        session.close()
+
+
 def check(health: Healthcheck, watcher: AliveWatcher, env: dict[str, str], cwd: str) -> bool:
     """One health probe: the liveliness token for ``procmem health`` tests, else run the test."""
     if health.alive is not None:

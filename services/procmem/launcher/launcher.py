@@ -18,7 +18,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import IO
 
-from procmem.launcher.health import AliveWatcher, check
+from procmem import keys
+from procmem.launcher.health import AliveWatcher, check, port_open, tokens_on_bus
 from procmem.launcher.model import LaunchError, Project, load_project
 from procmem.launcher.process import Output, ProcessStatus, ServiceProcess
 
@@ -71,6 +72,7 @@ class Launcher:
 
     def start(self) -> None:
         """Start every selected service once its dependencies' conditions hold, then wait for health."""
+        self._refuse_duplicates()
         for name in self.names:
             spec = self.project.services[name]
             for dep, condition in spec.depends_on.items():
@@ -84,6 +86,25 @@ class Launcher:
         for name in self.names:
             if self.project.services[name].healthcheck is not None:
                 self._wait(name, "service_healthy")
+
+    def _refuse_duplicates(self) -> None:
+        """Fail if the bus already holds the tokens of services about to start: their health would lie."""
+        connect = self.project.connect
+        if not any(port_open(e) for e in connect):
+            return
+        held = tokens_on_bus(connect)
+        clash = [
+            name
+            for name in self.names
+            if (h := self.project.services[name].healthcheck) is not None
+            and h.alive is not None
+            and keys.alive_key(h.namespace, h.alive) in held
+        ]
+        if clash:
+            raise LaunchError(
+                f"already running on {', '.join(connect)}: {', '.join(clash)} (their liveliness tokens are "
+                "held by other processes); stop them, or use another PROCMEM_PORT or PROCMEM_NAMESPACE"
+            )
 
     def _wait(self, name: str, condition: str) -> None:
         """Block until ``name`` meets ``condition``; LaunchError if it cannot any more or times out."""
@@ -140,11 +161,20 @@ class Launcher:
     def wait(self, abort_on_exit: bool = False) -> int:
         """Block until ``interrupted``, every process finished, or (``abort_on_exit``) any finished.
 
-        Returns 0 when interrupted, else the exit code of the process that ended the wait.
+        One-shot services that others wait for (``service_completed_successfully``) do not abort
+        when they succeed. Returns 0 when interrupted, else the exit code of a finished process
+        (the first non-zero one).
         """
+        jobs = {
+            dep
+            for spec in self.project.services.values()
+            for dep, condition in spec.depends_on.items()
+            if condition == "service_completed_successfully"
+        }
         while not self.interrupted.wait(POLL_S):
             finished = [p for p in self.procs.values() if p.finished]
-            if finished and (abort_on_exit or len(finished) == len(self.procs)):
+            aborting = [p for p in finished if p.spec.name not in jobs or p.exit_code != 0]
+            if (abort_on_exit and aborting) or len(finished) == len(self.procs):
                 codes = [p.exit_code or 0 for p in finished]
                 return next((c for c in codes if c != 0), 0)
         return 0
