@@ -1,9 +1,10 @@
 """``procmem bench sim``: frames per second of the renderer on one core, at 320x240 and 640x480.
 
 Reports three figures per size: ``raster`` (ray casting and shading), ``render`` (plus the
-sensor model: the colour and depth images) and ``full`` (plus ground truth and Frame/GroundTruth
-msgpack encoding: what ``procmem sim`` does per frame, without the file). Medians over the
-frames of a scenario, after a warm-up.
+sensor model: the colour and depth images) and ``full`` (everything ``procmem sim`` does per
+frame but the file: render, ground truth, Frame and GroundTruth msgpack encoding). Medians of
+wall time over the frames of a scenario after a warm-up, with this process's CPU time beside
+them (the two differ when other processes share the cores).
 
 Examples::
 
@@ -51,24 +52,27 @@ def run(args: argparse.Namespace) -> int:
         seqs = [i % len(sim) for i in range(args.frames)]
         for seq in seqs[:5]:
             sim.frame(seq)
-        times: dict[str, list[float]] = {"raster": [], "render": [], "full": []}
+        wall: dict[str, list[float]] = {"raster": [], "render": [], "full": []}
+        cpu: dict[str, list[float]] = {k: [] for k in wall}
         for seq in seqs:
-            t0 = time.perf_counter()
+            marks = [(time.perf_counter(), time.process_time())]
             r = sim.raster(seq)
-            t1 = time.perf_counter()
+            marks.append((time.perf_counter(), time.process_time()))
             sim.sensor.colour_bgr(r.rgb, seq)
             sim.sensor.depth_mm(r.z, r.cos, seq)
-            t2 = time.perf_counter()
+            marks.append((time.perf_counter(), time.process_time()))
             frame, truth = sim.frame(seq)
             codec.encode(frame)
             codec.encode(truth)
-            t3 = time.perf_counter()
-            times["raster"].append(t1 - t0)
-            times["render"].append(t2 - t0)
-            times["full"].append(t3 - t2)
+            marks.append((time.perf_counter(), time.process_time()))
+            for which, clock in ((wall, 0), (cpu, 1)):
+                which["raster"].append(marks[1][clock] - marks[0][clock])
+                which["render"].append(marks[2][clock] - marks[0][clock])
+                which["full"].append(marks[3][clock] - marks[2][clock])
         figures = "  ".join(
-            f"{k} {1e3 * float(np.median(v)):.1f} ms ({1 / float(np.median(v)):.0f} fps)"
-            for k, v in times.items()
+            f"{k} {1e3 * float(np.median(wall[k])):.1f} ms = {1 / float(np.median(wall[k])):.0f} fps"
+            f" (cpu {1e3 * float(np.median(cpu[k])):.1f} ms)"
+            for k in wall
         )
         print(f"{size}: {figures}  [{args.scenario}, {len(seqs)} frames]")
     return 0
