@@ -94,3 +94,22 @@ def test_a_bundled_recording_regenerates_byte_identical(tmp_path: Path) -> None:
     r = subprocess.run(procmem_cmd(*args), capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "again.mcap").read_bytes() == (ROOT / name).read_bytes()
+
+
+def test_contact_sheet_and_benchmark_run(tmp_path: Path) -> None:
+    import cv2
+
+    sheet = tmp_path / "sheet.png"
+    r = sim("--contact-sheet", str(sheet), "--seed", "2")
+    assert r.returncode == 0, r.stderr
+    img = cv2.imread(str(sheet))
+    assert img.shape == (4 * 124, 4 * 324, 3)  # a row per task, a colour|depth tile per execution
+    r = subprocess.run(
+        procmem_cmd("bench", "sim", "--frames", "3", "--size", "320x240"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    assert re.match(r"320x240: raster [\d.]+ ms = \d+ fps \(cpu [\d.]+ ms\)", r.stdout)
+    assert sim("--contact-sheet", str(tmp_path / "missing" / "s.png")).returncode == 1
