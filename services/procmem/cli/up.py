@@ -10,7 +10,8 @@ Examples::
     procmem up memory                            # memory and what it depends on
     procmem up segmentation --dry-run            # print the plan: order, commands, conditions
     PROCMEM_SOURCE=mcap:recordings/cue/water-flower-cue1.mcap procmem up
-    procmem up -f tests/fixtures/launcher/compose.yaml --abort-on-exit
+    procmem up --abort-on-exit                   # CI: stop everything once any service exits
+    PROCMEM_PORT=7450 procmem up -f deploy/compose.yaml
 """
 
 from __future__ import annotations

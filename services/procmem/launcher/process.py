@@ -19,6 +19,7 @@ BACKOFF_FIRST_S = 0.2
 BACKOFF_MAX_S = 10.0
 STABLE_S = 10.0
 """A process that ran this long before failing starts its backoff afresh (as Docker does)."""
+READER_JOIN_S = 1.0
 
 
 class Output:
@@ -83,6 +84,7 @@ class ServiceProcess:
         self._reader: threading.Thread | None = None
         self._lock = threading.Lock()
         self._watcher: threading.Thread | None = None
+        self._started_mono = 0.0
 
     @property
     def pid(self) -> int | None:
@@ -123,6 +125,7 @@ class ServiceProcess:
         except OSError as exc:
             raise LaunchError(f"{self.spec.name}: cannot run {self.spec.argv[0]}: {exc.strerror}") from None
         self._popen, self.started_at, self.exit_code = popen, time.time(), None
+        self._started_mono = time.monotonic()
         self.output.write(f"{self.spec.name} started (pid {popen.pid})")
         self._reader = threading.Thread(target=self._pump, args=(popen,), daemon=True)
         self._reader.start()
@@ -141,8 +144,8 @@ class ServiceProcess:
             assert popen is not None
             returncode = popen.wait()
             if self._reader is not None:
-                self._reader.join()
-            ran_s = time.time() - (self.started_at or 0.0)
+                self._reader.join(READER_JOIN_S)  # an orphaned grandchild may hold the pipe open
+            ran_s = time.monotonic() - self._started_mono
             with self._lock:
                 self.exit_code = _exit_code(returncode)
                 if self.stopping.is_set() or not self.spec.restart.wants(self.exit_code, self.restarts):
