@@ -28,7 +28,7 @@ def register(sub: Any) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--frames", type=int, default=100, help="frames per recording (default 100)")
+    p.add_argument("--frames", type=int, default=300, help="frames per recording (default 300)")
     p.add_argument("--latency-frames", type=int, default=200, help="frames timed one by one (default 200)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(func=run)
