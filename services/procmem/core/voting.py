@@ -23,8 +23,8 @@ Pair = tuple[str, str]
 Label = Pair | None
 """A frame's label; None is idle (no action, or the hand acts on nothing or is out of view)."""
 
-DEFAULT_WINDOW = 9
-DEFAULT_MIN_FRAMES = 4
+DEFAULT_WINDOW = 5
+DEFAULT_MIN_FRAMES = 3
 """Chosen by measurement (docs/voting.md): ``procmem eval executions`` over window x min-frames."""
 
 
