@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import itertools
 import os
 import signal
 import subprocess
@@ -90,33 +91,50 @@ class SlowSource:
 
 
 def test_a_recording_is_paced_by_its_timing_and_renumbered(tmp_path: Path) -> None:
-    source = McapSource(str(write_demo(tmp_path / "demo.mcap", 20, 50.0)))
-    out: list[tuple[str, Any, int]] = []
-    stats = capture.stream(
-        source, lambda t, m: out.append((t.suffix, m, time.monotonic_ns())), threading.Event()
-    )
-    assert [k for k, _, _ in out] == ["demo/control", *["frame"] * 20, "demo/control"]
-    frames = [m for k, m, _ in out if k == "frame"]
-    assert [f.seq for f in frames] == list(range(20))
-    assert [int(frame_arrays(f)[0][0, 0, 0]) for f in frames] == list(range(20))
+    source = McapSource(str(write_demo(tmp_path / "demo.mcap", 12, 20.0)))
+    out: list[tuple[str, Any]] = []
+    stats = capture.stream(source, lambda t, m: out.append((t.suffix, m)), threading.Event())
+    assert [k for k, _ in out] == ["demo/control", *["frame"] * 12, "demo/control"]
+    frames = [m for k, m in out if k == "frame"]
+    assert [f.seq for f in frames] == list(range(12))
+    assert [int(frame_arrays(f)[0][0, 0, 0]) for f in frames] == list(range(12))
     stamps = [f.stamp_ns for f in frames]
     assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
-    assert abs((stamps[-1] - stamps[0]) / 1e9 - 19 / 50) < 0.1
-    marks = [m for k, m, _ in out if k == "demo/control"]
-    assert [(m.seq, m.command, m.frame_seq) for m in marks] == [(0, "start", -1), (1, "end", 19)]
-    assert (stats.frames, stats.controls, stats.late) == (20, 2, 0)
+    assert abs((stamps[-1] - stamps[0]) / 1e9 - 11 / 20) < 0.1
+    marks = [m for k, m in out if k == "demo/control"]
+    assert [(m.seq, m.command, m.frame_seq) for m in marks] == [(0, "start", -1), (1, "end", 11)]
+    assert (stats.frames, stats.controls, stats.late) == (12, 2, 0)
 
 
-def test_deadlines_do_not_drift_and_fps_retimes_a_recording(tmp_path: Path) -> None:
-    source = McapSource(str(write_demo(tmp_path / "demo.mcap", 60, 10.0)), fps=200.0)
-    sent: list[int] = []
-    capture.stream(
-        source, lambda t, m: sent.append(time.monotonic_ns()) if t == keys.FRAME else None, threading.Event()
-    )
-    # 59 periods of 5 ms, measured from the first frame: absolute deadlines keep the error below one
-    # period however many frames there are (relative sleeps would add each one's overshoot).
-    assert len(sent) == 60
-    assert abs((sent[-1] - sent[0]) / 1e6 - 59 * 5.0) < 25
+def test_fps_retimes_a_recording_and_keeps_each_mark_with_its_frame(tmp_path: Path) -> None:
+    recorded = McapSource(str(write_demo(tmp_path / "demo.mcap", 4, 10.0)))
+    assert [(i.kind, i.offset_ns) for i in recorded.items()] == [
+        ("control", 0),
+        *[("frame", k * 100_000_000) for k in range(4)],
+        ("control", 300_000_001),
+    ]
+    retimed = McapSource(str(tmp_path / "demo.mcap"), fps=200.0)
+    assert [(i.kind, i.offset_ns) for i in retimed.items()] == [
+        ("control", 0),
+        *[("frame", k * 5_000_000) for k in range(4)],
+        ("control", 15_000_000),
+    ]
+
+
+def test_deadlines_do_not_drift_when_producing_takes_time() -> None:
+    # 30 frames at 50 fps taking 6 ms each: sleeping one period after each frame would end
+    # 29 * 6 = 174 ms late; absolute deadlines end within one render of 580 ms.
+    source = SlowSource(frames=30, fps=50.0, produce_s=0.006)
+    sent: list[tuple[int, int]] = []
+
+    def publish(topic: keys.Topic, msg: Any) -> None:
+        if isinstance(msg, Frame):
+            sent.append((int(frame_arrays(msg)[0][0, 0, 0]), time.monotonic_ns()))
+
+    capture.stream(source, publish, threading.Event())
+    (first, t_first), (last, t_last) = sent[0], sent[-1]
+    assert last == 29
+    assert abs((t_last - t_first) / 1e6 - (last - first) * 20.0) < 40
 
 
 def test_a_source_slower_than_the_rate_is_dropped_and_counted(router: Router) -> None:
@@ -242,21 +260,32 @@ def test_capture_defaults_to_live_qos_unless_told_otherwise(monkeypatch: pytest.
 
 
 def test_loop_replays_a_finite_source_as_one_endless_camera(tmp_path: Path) -> None:
-    source = McapSource(str(write_demo(tmp_path / "demo.mcap", 5, 200.0)))
+    source = McapSource(str(write_demo(tmp_path / "demo.mcap", 3, 10.0)))
+    offsets = [(i.kind, i.offset_ns) for i in itertools.islice(capture.looped(source, True), 10)]
+    # each pass starts one frame gap (100 ms) after the last item of the previous one
+    assert offsets == [
+        ("control", 0),
+        *[("frame", k * 100_000_000) for k in range(3)],
+        ("control", 200_000_001),
+        ("control", 300_000_001),
+        *[("frame", 300_000_001 + k * 100_000_000) for k in range(3)],
+        ("control", 500_000_002),
+    ]
     stop = threading.Event()
     out: list[Any] = []
 
     def publish(topic: keys.Topic, msg: Any) -> None:
         out.append(msg)
-        if sum(isinstance(m, Frame) for m in out) == 12:
+        if sum(isinstance(m, Frame) for m in out) == 5:
             stop.set()
 
-    capture.stream(source, publish, stop, loop=True)
+    fast = McapSource(str(write_demo(tmp_path / "fast.mcap", 3, 20.0)))
+    capture.stream(fast, publish, stop, loop=True)
     frames = [m for m in out if isinstance(m, Frame)]
-    assert [f.seq for f in frames] == list(range(12))
-    assert [int(frame_arrays(f)[0][0, 0, 0]) for f in frames] == [0, 1, 2, 3, 4] * 2 + [0, 1]
+    assert [f.seq for f in frames] == list(range(5))
+    assert [int(frame_arrays(f)[0][0, 0, 0]) for f in frames] == [0, 1, 2, 0, 1]
     marks = [(m.seq, m.command, m.frame_seq) for m in out if isinstance(m, DemoControl)]
-    assert marks == [(0, "start", -1), (1, "end", 4), (2, "start", 4), (3, "end", 9), (4, "start", 9)]
+    assert marks == [(0, "start", -1), (1, "end", 2), (2, "start", 2)]
 
 
 def first_frames(source: Any, n: int) -> tuple[list[Any], capture.CaptureStats]:
