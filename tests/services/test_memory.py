@@ -182,6 +182,15 @@ def ask(bus: Bus, path: str) -> Any:
     return codec.decode(payload)
 
 
+def procedures_or_none(bus: Bus) -> int | None:
+    """The stored procedure count, or None while no memory service answers."""
+    assert bus.session is not None
+    for reply in bus.session.get(keys.memory_key("test", "stats"), timeout=1):
+        if reply.ok is not None:
+            return int(codec.decode(reply.ok.payload.to_bytes()).procedures)
+    return None
+
+
 def collect(inbox: Inbox, bus: Bus, done: Any, timeout: float = 30) -> list[tuple[str, Any]]:
     got: list[tuple[str, Any]] = []
     deadline = time.monotonic() + timeout
@@ -235,8 +244,8 @@ def test_the_memory_process_learns_recognises_answers_and_survives_sigkill(route
             proc.send_signal(signal.SIGKILL)
             proc.wait(10)
             proc = start(router, db)
-            assert wait_for(lambda: "memory" in bus.alive_services(0.5), 20)
-            assert wait_for(lambda: ask(bus, "stats").procedures == 2, 10)
+            # the killed process's liveliness token may linger: wait for the new one's answer instead
+            assert wait_for(lambda: procedures_or_none(bus) == 2, 20)
             assert ask(bus, "procedure/1").sequence == [list(p) for p in TOAST]
     finally:
         proc.terminate()
