@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import itertools
 import os
+import re
 import signal
 import subprocess
 import threading
@@ -195,20 +196,23 @@ def test_sources_without_marks_start_with_a_reset(tmp_path: Path) -> None:
     assert [f.seq for f in out[1:]] == [0, 1, 2]
 
 
-def test_the_process_holds_its_token_and_stops_on_sigterm(router: Router, tmp_path: Path) -> None:
-    path = write_demo(tmp_path / "long.mcap", 100, 10.0)  # 10 s
+def test_the_live_renderer_process_reports_drops_holds_its_token_and_stops_on_sigterm(
+    router: Router,
+) -> None:
     with Bus(BusConfig(connect=(router.endpoint,), namespace="test"), "test") as listener:
         inbox = Inbox()
         listener.subscribe([keys.FRAME.key("test")], inbox)
+        args = ("--source", "sim:sort-toys:3", "--fps", "400", "--report-s", "0.2")
         proc = subprocess.Popen(
-            procmem_cmd("run", "capture", "--source", f"mcap:{path}", "-e", router.endpoint, "-n", "test"),
+            procmem_cmd("run", "capture", *args, "-e", router.endpoint, "-n", "test"),
             stderr=subprocess.PIPE,
             text=True,
             env=ENV,
         )
         try:
-            assert wait_for(lambda: "capture" in listener.alive_services(0.5), 10)
+            assert wait_for(lambda: "capture" in listener.alive_services(0.5), 20)
             assert inbox.get(timeout=10) is not None
+            time.sleep(0.5)  # let a few progress lines go by
             proc.send_signal(signal.SIGTERM)
             _, err = proc.communicate(timeout=5)
         finally:
@@ -216,7 +220,12 @@ def test_the_process_holds_its_token_and_stops_on_sigterm(router: Router, tmp_pa
                 proc.kill()
                 proc.wait()
         assert proc.returncode == 0, err
-        assert "stopped after" in err
+        progress = re.findall(r"capture: (\d+) frames \(.*dropped (\d+) late", err)
+        assert len(progress) >= 2, err  # periodic lines, then the one at exit
+        assert "stopped after" in err.splitlines()[-1]
+        frames, late = map(int, progress[-1])
+        # a 320x240 render takes longer than 2.5 ms here, so most frames due were skipped
+        assert frames >= 1 and late > frames, err
         assert wait_for(lambda: "capture" not in listener.alive_services(0.5), 5)
 
 
