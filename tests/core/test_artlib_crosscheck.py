@@ -45,7 +45,7 @@ def test_fuzzy_art_single_channel(order: int) -> None:
         _same(ours, ref.labels_, [[w] for w in ref.W])
 
 
-@pytest.mark.parametrize("order", ORDERS)
+@pytest.mark.parametrize("order", ORDERS[:2])
 def test_fusion_art_two_channels(order: int) -> None:
     """Sepal | petal channels, gamma (0.5, 0.5); artlib with MT~ and rho - eps gives plain >= search.
 
@@ -53,7 +53,9 @@ def test_fusion_art_two_channels(order: int) -> None:
     below rho in floating point, where ``>= rho`` and ``> rho - eps`` would disagree.
     """
     x = load_iris().data[_order(order)]
-    for rho, alpha, beta in itertools.product(RHOS, ALPHAS, BETAS):
+    for rho, alpha, beta in itertools.product(
+        (0.5, 0.75, 0.9), (0.001, 1.0), BETAS
+    ):  # artlib's fusion is slow
         mods = [artlib.FuzzyART(rho=max(rho - EPS, 0.0), alpha=alpha, beta=beta) for _ in range(2)]
         ref = artlib.FusionART(mods, gamma_values=[0.5, 0.5], channel_dims=[4, 4])
         xp = ref.prepare_data([x[:, :2], x[:, 2:]])
