@@ -106,7 +106,8 @@ class ExecutionVoter:
     """Streaming frame-level voter: ``push`` each frame's label, get the executions that ended.
 
     Smoothing is a centred window: frame t is labelled by the majority of the ``window`` received
-    frames around it; a tie keeps the previous smoothed label (no evidence of a change), so decisions lag ``(window - 1) // 2`` frames and boundaries do not shift.
+    frames around it, a tie keeping the previous smoothed label (no evidence of a change). Being
+    centred, decisions lag ``(window - 1) // 2`` frames and boundaries do not shift.
     A smoothed run shorter than ``min_frames`` is absorbed by the execution in progress.
     ``flush`` ends the stream (a demonstration mark): the open execution is emitted and the windows
     start afresh, so no vote spans a mark.
@@ -153,13 +154,11 @@ class ExecutionVoter:
     def _smooth_next(self) -> list[Segment]:
         i = self._next
         lo, hi = max(0, i - self._behind), min(len(self._recent), i + self._ahead + 1)
-        labels = [f[2] for f in list(self._recent)[lo:hi]]
-        counts = collections.Counter(labels)
+        counts = collections.Counter(self._recent[j][2] for j in range(lo, hi))
         best = max(counts.values())
         seq, stamp, raw = self._recent[i]
         tied = [x for x in counts if counts[x] == best]
-        smoothed = tied[0] if len(tied) == 1 and tied[0] != self._smoothed else self._smoothed
-        self._smoothed = smoothed
+        smoothed = self._smoothed = tied[0] if len(tied) == 1 else self._smoothed
         self._next += 1
         while self._next > self._behind:
             self._recent.popleft()
