@@ -8,7 +8,6 @@ are logged once per kind and counted, and the service keeps serving.
 
 from __future__ import annotations
 
-import argparse
 import collections
 import contextlib
 import json
@@ -22,70 +21,31 @@ from typing import Any
 import zenoh
 
 from procmem import codec, keys
+from procmem.busconfig import (  # re-exported: services take their config from procmem.bus
+    DEFAULT_ENDPOINT,
+    BusConfig,
+    add_bus_args,
+    bus_config_from_args,
+)
 from procmem.errors import ProcmemError, SchemaError, TransportError
-from procmem.keys import QosMode, Topic
+from procmem.keys import Topic
 from procmem.service import Service
 
 log = logging.getLogger(__name__)
 
-DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+__all__ = [
+    "DEFAULT_ENDPOINT",
+    "BusConfig",
+    "add_bus_args",
+    "bus_config_from_args",
+    "Bus",
+    "Inbox",
+    "serve",
+    "run_service",
+]
+
 LIVE_RING = 2
 """Frames a live-mode subscriber keeps: the newest wins."""
-
-
-@dataclass(frozen=True, slots=True)
-class BusConfig:
-    """How to reach the bus: Zenoh mode and endpoints, namespace, QoS mode."""
-
-    mode: str = "client"
-    connect: tuple[str, ...] = (DEFAULT_ENDPOINT,)
-    listen: tuple[str, ...] = ()
-    config_file: str | None = None
-    namespace: str = keys.DEFAULT_NAMESPACE
-    qos: QosMode = "deterministic"
-    connect_timeout_ms: int = 10_000
-
-
-def add_bus_args(parser: argparse.ArgumentParser) -> None:
-    """The transport flags every procmem program shares (as zenoh-python's examples do)."""
-    g = parser.add_argument_group("bus")
-    g.add_argument(
-        "--mode", choices=("client", "peer", "router"), default="client", help="Zenoh session mode"
-    )
-    g.add_argument(
-        "-e",
-        "--connect",
-        action="append",
-        metavar="ENDPOINT",
-        help=f"endpoint to connect to (default {DEFAULT_ENDPOINT})",
-    )
-    g.add_argument("-l", "--listen", action="append", metavar="ENDPOINT", help="endpoint to listen on")
-    g.add_argument("-c", "--zenoh-config", metavar="FILE", help="a Zenoh JSON5 config file, applied first")
-    g.add_argument("--namespace", "-n", help="key namespace (default $PROCMEM_NAMESPACE or 'default')")
-    g.add_argument(
-        "--qos",
-        choices=("live", "deterministic"),
-        default=None,
-        help="live: camera frames latest-only; deterministic (default): lossless everywhere",
-    )
-
-
-def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
-    """Resolve the shared flags (flag, then environment, then default)."""
-    import os
-
-    qos = args.qos or os.environ.get("PROCMEM_QOS") or "deterministic"
-    if qos not in ("live", "deterministic"):
-        raise ProcmemError(f"invalid PROCMEM_QOS {qos!r}: use live or deterministic")
-    connect = tuple(args.connect or os.environ.get("PROCMEM_CONNECT", DEFAULT_ENDPOINT).split(","))
-    return BusConfig(
-        mode=args.mode,
-        connect=connect,
-        listen=tuple(args.listen or ()),
-        config_file=args.zenoh_config,
-        namespace=keys.resolve_namespace(args.namespace),
-        qos=qos,  # type: ignore[arg-type]
-    )
 
 
 def zenoh_config(cfg: BusConfig) -> zenoh.Config:
@@ -101,6 +61,7 @@ def zenoh_config(cfg: BusConfig) -> zenoh.Config:
         conf.insert_json5("listen/exit_on_failure", "true")
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("scouting/gossip/enabled", "false")
+    conf.insert_json5("scouting/delay", "0")  # no scouting, so nothing to wait for at open
     return conf
 
 
@@ -112,7 +73,8 @@ def open_session(cfg: BusConfig) -> zenoh.Session:
     except zenoh.ZError as exc:
         where = ", ".join(cfg.listen or cfg.connect)
         verb = "listen on" if cfg.mode == "router" else "connect to"
-        raise TransportError(f"cannot {verb} {where}: {str(exc).splitlines()[0]}") from None
+        reason = str(exc).splitlines()[0].split(" at /")[0]  # drop zenoh's Rust source location
+        raise TransportError(f"cannot {verb} {where}: {reason}") from None
 
 
 class Rejections:

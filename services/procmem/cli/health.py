@@ -21,7 +21,7 @@ RETRY_S = 0.1
 
 
 def register(sub: Any) -> None:
-    from procmem.bus import add_bus_args
+    from procmem.busconfig import add_bus_args
 
     p = sub.add_parser(
         "health",
