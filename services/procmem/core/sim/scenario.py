@@ -122,9 +122,11 @@ def perform_task(script: Script, task: str, dest: np.ndarray, executions: int) -
 
 
 def random_scene(rng: np.random.Generator, distractors: int) -> dict[str, Placed]:
-    """3-5 random objects (plus distractors) at free spots."""
+    """3-5 random objects (plus distractors) at free spots; the toaster in 2 scenes of 3."""
     objects: dict[str, Placed] = {}
     names = [str(n) for n in rng.permutation(OBJECTS)[: int(rng.integers(3, 6)) + distractors]]
+    if "toaster" not in names and rng.random() < 0.5:
+        names[-1] = "toaster"
     for name in names:
         spec = CATALOG[name]
         xy = free_spot(rng, objects, spec.radius)
@@ -142,7 +144,7 @@ def perform_random(script: Script, rng: np.random.Generator, executions: int) ->
     done = 0
     script.rest()
     while done < executions:
-        if "toaster" in script.objects and rng.random() < 0.3:
+        if "toaster" in script.objects and rng.random() < 0.35:
             script.lever = 0.0
             script.rest(script.hover_lever())
             script.push_down(done)

@@ -3,7 +3,7 @@
 Each action has its own motion, so a classifier that sees the hand blob, its displacement and
 the carried object's tilt can tell them apart: ``grasp`` approaches slowly along a curve and
 closes the fingers; ``move`` lifts and carries the object sideways; ``tilt`` rotates the carried
-object towards the target about a horizontal axis and back; ``put_down`` descends to the support
+object towards the target about a horizontal axis and back, the hand staying in place; ``put_down`` descends to the support
 and releases; ``push_down`` presses the toaster lever down. Between executions the hand rests
 (holding still) or retracts, labelled idle, so boundaries show in the stream.
 """
@@ -19,8 +19,17 @@ from procmem.core.sim.arm import UP, Arm, hand_rotation, rotation_about
 from procmem.core.sim.objects import LEVER, LEVER_TRAVEL, ObjectSpec
 from procmem.messages import IDLE
 
-BASE_SECONDS = {"grasp": 1.6, "move": 1.0, "tilt": 1.1, "put_down": 0.9, "push_down": 0.8, IDLE: 0.35}
-"""Mean durations; each execution's is scaled by a random factor in [0.85, 1.2]."""
+BASE_SECONDS = {
+    "grasp": 1.2,
+    "move": 1.0,
+    "tilt": 1.1,
+    "put_down": 0.9,
+    "push_down": 0.8,
+    IDLE: 0.3,
+    "reach": 0.5,
+}
+"""Mean durations; each execution's is scaled by a random factor in [0.85, 1.2]. ``reach`` is the
+idle transport of the open hand to just before the object a grasp starts from."""
 
 
 def minjerk(s: float) -> float:
@@ -72,11 +81,18 @@ class Script:
         self.steps: list[Step] = []
 
     # -- bookkeeping -------------------------------------------------------------------------
-    def _frames(self, action: str) -> int:
-        return max(3, round(BASE_SECONDS[action] * self.rng.uniform(0.85, 1.2) * self.fps))
+    def _frames(self, timing: str) -> int:
+        return max(3, round(BASE_SECONDS[timing] * self.rng.uniform(0.85, 1.2) * self.fps))
 
-    def _segment(self, action: str, obj: str | None, execution: int, update: Callable[[float], None]) -> None:
-        n = self._frames(action)
+    def _segment(
+        self,
+        action: str,
+        obj: str | None,
+        execution: int,
+        update: Callable[[float], None],
+        timing: str | None = None,
+    ) -> None:
+        n = self._frames(timing or action)
         for i in range(n):
             update((i + 1) / n)
             if self.held is not None and self._rel is not None:
@@ -120,7 +136,7 @@ class Script:
         return update
 
     # -- idle ------------------------------------------------------------------------------
-    def rest(self, to: np.ndarray | None = None) -> None:
+    def rest(self, to: np.ndarray | None = None, timing: str = IDLE) -> None:
         """Idle: holding still or, with ``to``, retracting/moving the open hand there."""
         if to is None or self.held is not None:
             self._segment(IDLE, None, -1, lambda s: None)
@@ -135,7 +151,7 @@ class Script:
             reach(s)
             self.closure = c0 * (1 - min(1.0, 2 * s))
 
-        self._segment(IDLE, None, -1, retract)
+        self._segment(IDLE, None, -1, retract, timing)
 
     def retract_point(self) -> np.ndarray:
         back = self.arm.shoulder - self.hand_pos
@@ -144,6 +160,8 @@ class Script:
 
     # -- actions ---------------------------------------------------------------------------
     def grasp(self, name: str, execution: int) -> None:
+        """An idle reach to 9 cm before the grasp point (fast: the transport phase is not an
+        action of the paper), then the grasp itself: a slow final approach that closes the hand."""
         p = self.objects[name]
         u = self._approach(p.pos)
         h = p.spec.height
@@ -151,12 +169,16 @@ class Script:
             target = p.pos + UP * (h + 0.02 * self.arm.scale) - u * 0.01
         else:
             target = p.pos + UP * min(0.6 * h, h - 0.03) - u * (grip_radius(p.spec) + 0.022 * self.arm.scale)
-        via = target - u * 0.08 + UP * 0.06 + np.cross(UP, u) * self.rng.uniform(-0.03, 0.03)
-        reach = self._reach(target, via, hand_rotation(u))
+        pre = target - u * 0.09 + UP * 0.04 + np.cross(UP, u) * self.rng.uniform(-0.025, 0.025)
+        self.rest(pre, timing="reach")
+        p0, a0 = self.hand_pos.copy(), self.hand_rot[:, 0].copy()
+        a1 = hand_rotation(u)[:, 0]
 
         def update(s: float) -> None:
-            reach(s)
-            self.closure = max(0.0, (s - 0.65) / 0.35)
+            e = minjerk(s)
+            self.hand_pos = p0 + (target - p0) * e
+            self.hand_rot = hand_rotation((1 - e) * a0 + e * a1)
+            self.closure = max(0.0, (s - 0.6) / 0.4)
 
         self._segment("grasp", name, execution, update)
         self._attach(name)
@@ -186,7 +208,7 @@ class Script:
         def update(s: float) -> None:
             angle = peak * np.sin(np.pi * s)
             self.hand_rot = rotation_about(axis, angle) @ r0
-            self.hand_pos = p0 + UP * 0.02 * np.sin(np.pi * s)
+            self.hand_pos = p0
 
         self._segment("tilt", name, execution, update)
 
