@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from procmem import bus, keys
-from procmem.errors import ProcmemError
+from procmem.errors import ProcmemError, SchemaError
 from procmem.messages import DemoControl, Frame
 from procmem.sources import SPECS, Item, Source, open_source
 
@@ -55,13 +55,14 @@ class CaptureStats:
     controls: int = 0
     late: int = 0
     source_dropped: int = 0
+    rejected: int = 0
     elapsed_s: float = 0.0
 
     def line(self) -> str:
         rate = self.frames / self.elapsed_s if self.elapsed_s > 0 else 0.0
         return (
             f"{self.frames} frames ({rate:.1f}/s), {self.controls} marks, "
-            f"dropped {self.late} late + {self.source_dropped} by the source"
+            f"dropped {self.late} late + {self.source_dropped} by the source, {self.rejected} undecodable"
         )
 
 
@@ -146,7 +147,17 @@ def stream(
             wait_ns = schedule0 + item.offset_ns - time.monotonic_ns()
             if wait_ns > 0 and stop.wait(wait_ns / 1e9):
                 break
-        msg = item.produce()
+        try:
+            msg = item.produce()
+        except SchemaError as exc:  # a damaged message in a recording: skip it, like a bad frame
+            stats.rejected += 1
+            if stats.rejected == 1:
+                log.warning(
+                    "capture: skipped a message %s can not decode (%s); counting further ones",
+                    source.name,
+                    exc,
+                )
+            continue
         now = time.monotonic_ns()
         stamp = epoch0 + (now - clock0)
         if isinstance(msg, Frame):

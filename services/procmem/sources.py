@@ -10,7 +10,6 @@ Specs: ``sim:SCENARIO[:SEED]``, ``mcap:FILE``, ``tum:DIR``, ``realsense``.
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,8 +18,6 @@ from typing import Any, Literal, Protocol
 from procmem import codec, keys
 from procmem.errors import ConfigError, ProcmemError
 from procmem.messages import DemoControl, Frame
-
-log = logging.getLogger(__name__)
 
 DEFAULT_FPS = 30.0
 SPECS = "sim:SCENARIO[:SEED] | mcap:FILE | tum:DIR | realsense"
@@ -114,7 +111,7 @@ class SimSource:
             raise ConfigError("sim scenario", scenario, f"use one of {', '.join(SCENARIOS)}")
         if seed and not seed.isdigit():
             raise ConfigError("sim seed", seed, "use a non-negative integer")
-        rate = fps or DEFAULT_FPS
+        rate = DEFAULT_FPS if fps is None else fps
         self._period = _period_ns(rate)
         self.name = f"sim:{spec}"
         self.dropped = 0
@@ -183,7 +180,7 @@ class RealSenseSource:
         self.dropped = 0
         if len(rs.context().query_devices()) == 0:
             raise SourceError("no RealSense camera attached")
-        rate = round(fps or DEFAULT_FPS)
+        rate = round(1e9 / _period_ns(DEFAULT_FPS if fps is None else fps))
         config = rs.config()
         config.enable_stream(rs.stream.color, width, height, rs.format.bgr8, rate)
         config.enable_stream(rs.stream.depth, width, height, rs.format.z16, rate)

@@ -367,3 +367,26 @@ def test_the_process_publishes_a_tum_folder_as_a_camera(router: Router) -> None:
         (640, 480, 5000.0, 520.9, "tum_fr2")
     }
     assert 0.05 < (frames[1].stamp_ns - frames[0].stamp_ns) / 1e9 < 0.3  # one 100 ms period, loosely
+
+
+def test_an_undecodable_recorded_frame_is_skipped_and_counted(tmp_path: Path) -> None:
+    path = tmp_path / "damaged.mcap"
+    with RecordingWriter(path) as w:
+        for i in range(3):
+            stamp = T0 + i * 20_000_000
+            if i == 1:
+                w.write(
+                    keys.FRAME.key("default"),
+                    b"\xc1 damaged",
+                    codec.encoding_of(Frame),
+                    log_time_ns=stamp,
+                    publish_time_ns=stamp,
+                )
+            else:
+                w.write_message(keys.FRAME.key("default"), tiny_frame(i, stamp), log_time_ns=stamp)
+    out: list[Any] = []
+    stats = capture.stream(McapSource(str(path)), lambda t, m: out.append(m), threading.Event())
+    frames = [m for m in out if isinstance(m, Frame)]
+    assert [(f.seq, int(frame_arrays(f)[0][0, 0, 0])) for f in frames] == [(0, 0), (1, 2)]
+    assert (stats.rejected, stats.frames) == (1, 2)
+    assert "1 undecodable" in stats.line()
