@@ -93,9 +93,9 @@ def looped(source: Source, loop: bool) -> Iterator[Item]:
     while True:
         last = gap = 0
         previous: int | None = None
-        count = 0
+        frames = 0
         for item in source.items():
-            count += 1
+            frames += item.kind == "frame"
             if item.offset_ns is None:
                 yield item
                 continue
@@ -104,7 +104,7 @@ def looped(source: Source, loop: bool) -> Iterator[Item]:
                 previous = item.offset_ns
             last = item.offset_ns
             yield dataclasses.replace(item, offset_ns=base + item.offset_ns)
-        if not loop or count == 0:
+        if not loop or frames == 0:  # a pass without frames would loop its marks without end
             return
         base += last + max(gap, 1)
 
