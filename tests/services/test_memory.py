@@ -251,3 +251,78 @@ def test_the_memory_process_learns_recognises_answers_and_survives_sigkill(route
         proc.terminate()
         _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err
+
+
+def test_voting_and_memory_processes_learn_and_recognise_with_chained_acks(router, bus_cfg, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Observations -> voting -> memory over the bus; memory's Ack carries voting's watermark.
+
+    As lockstep replay does, a new-stream mark (frame_seq -1) is published and acknowledged through
+    memory before that stream's frames: arrival order across keys is not guaranteed.
+    """
+    from tests.services.test_voting import control as mark
+    from tests.services.test_voting import demo_labels, observation
+
+    pour = list(TASKS["pour-bottle"])
+    streams = []
+    for i, (task, steps) in enumerate((("water-flower", WATER), ("pour-bottle", pour))):
+        labels = demo_labels(steps)
+        frames = [("observation", observation(n, x)) for n, x in enumerate(labels)]
+        streams.append(
+            (
+                mark(2 * i, "start", -1, task),
+                [*frames, ("demo/control", mark(2 * i + 1, "end", len(labels) - 1, task))],
+            )
+        )
+    cue_labels = demo_labels(pour[:2])
+    streams.append(
+        (mark(4, "reset", -1, "cue"), [("observation", observation(n, x)) for n, x in enumerate(cue_labels)])
+    )
+    procs = [
+        start(router, tmp_path / "memory.sqlite3"),
+        subprocess.Popen(
+            procmem_cmd("run", "voting", "-e", router.endpoint, "--namespace", "test"),
+            stderr=subprocess.PIPE,
+            text=True,
+        ),
+    ]
+    got: list[tuple[str, Any]] = []
+
+    def acked(controls: int, frame_seq: int | None = None) -> Any:
+        def done(new: list[tuple[str, Any]]) -> bool:
+            acks = [m for k, m in got + new if k == "ack/memory"]
+            return bool(acks) and acks[-1].controls >= controls and frame_seq in (None, acks[-1].frame_seq)
+
+        return done
+
+    try:
+        with Bus(bus_cfg, "test-chain") as bus:
+            assert wait_for(lambda: {"memory", "voting"} <= bus.alive_services(0.5), 20)
+            inbox = Inbox()
+            outs = (keys.TASK_RECOGNIZED.suffix, keys.PROCEDURE_LEARNED.suffix)
+            bus.subscribe([bus.key(s) for s in outs] + [keys.ack_key("test", "memory")], inbox)
+            time.sleep(0.3)
+            controls = 0
+            for first, rest in streams:
+                bus.publish_to(bus.key("demo/control"), first)
+                controls += 1
+                got += collect(inbox, bus, acked(controls))
+                for key, msg in rest:
+                    bus.publish_to(bus.key(key), msg)
+                controls += key == "demo/control"
+                got += collect(inbox, bus, acked(controls, rest[-1][1].seq if key == "observation" else None))
+    finally:
+        for proc in procs:
+            proc.terminate()
+            proc.communicate(timeout=10)
+    learned = [m for k, m in got if k == keys.PROCEDURE_LEARNED.suffix]
+    recs = [m for k, m in got if k == keys.TASK_RECOGNIZED.suffix]
+    acks = [m for k, m in got if k == "ack/memory"]
+    assert [(m.name, [tuple(p) for p in m.sequence]) for m in learned] == [
+        ("water-flower", WATER),
+        ("pour-bottle", pour),
+    ]
+    assert [(r.name, r.remaining) for r in recs] == [
+        ("pour-bottle", [list(p) for p in pour[1:]]),
+        ("pour-bottle", [list(p) for p in pour[2:]]),
+    ]
+    assert (acks[-1].frame_seq, acks[-1].controls) == (len(cue_labels) - 1, 5)
