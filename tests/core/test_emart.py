@@ -142,6 +142,11 @@ def test_save_load_round_trip(paper: ProceduralMemory, tmp_path) -> None:  # typ
     assert back.recognize(cue) == paper.recognize(cue)
     back.learn([("bread", "tilt")], "new")
     assert back.n_procedures == 5 and back.recall(4) == [("bread", "tilt")]
+    (tmp_path / "junk.npz").write_bytes(b"junk")
+    np.savez(tmp_path / "other.npz", x=np.zeros(2))
+    for bad in ("junk.npz", "other.npz", "missing.npz"):
+        with pytest.raises(ValueError, match="procmem memory file"):
+            ProceduralMemory.load(tmp_path / bad)
 
 
 def test_empty_demonstration_is_refused() -> None:

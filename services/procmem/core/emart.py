@@ -348,25 +348,32 @@ class ProceduralMemory:
 
     @classmethod
     def load(cls, path: str | Path) -> ProceduralMemory:
-        """Read a ``save``d memory; ValueError if it is not one or of another format."""
+        """Read a ``save``d memory; ValueError if it is not one, is damaged or of another format."""
         import json
+        import zipfile
 
-        with np.load(path, allow_pickle=False) as z:
-            if "format" not in z or int(z["format"]) != FORMAT:
-                raise ValueError(f"{path}: not a procmem memory file of format {FORMAT}")
-            params = json.loads(str(z["params"]))
-            for k in ("gamma_f2", "rho_f2"):
-                params[k] = tuple(params[k])
-            mem = cls(**params)
-            mem.objects_ = [str(s) for s in z["objects"]]
-            mem.actions_ = [str(s) for s in z["actions"]]
-            mem._index = {
-                "o": {s: i for i, s in enumerate(mem.objects_)},
-                "a": {s: i for i, s in enumerate(mem.actions_)},
-            }
-            mem.f2_.set_state([z["f2_object"], z["f2_action"]], [len(mem.objects_), len(mem.actions_)])
-            mem.f3_.set_state([z["f3"]], [z["f2_object"].shape[0]])
-            mem.names_ = [str(s) for s in z["names"]]
-            mem.demonstrations_ = [int(d) for d in z["demonstrations"]]
-            mem.confidence_ = np.array(z["confidence"], dtype=float)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                if "format" not in z or int(z["format"]) != FORMAT:
+                    raise ValueError(f"{path}: not a procmem memory file of format {FORMAT}")
+                return cls._from_arrays(dict(z), json.loads(str(z["params"])))
+        except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+            raise ValueError(f"{path}: not a readable procmem memory file ({exc})") from None
+
+    @classmethod
+    def _from_arrays(cls, z: dict[str, np.ndarray], params: dict[str, Any]) -> ProceduralMemory:
+        for k in ("gamma_f2", "rho_f2"):
+            params[k] = tuple(params[k])
+        mem = cls(**params)
+        mem.objects_ = [str(s) for s in z["objects"]]
+        mem.actions_ = [str(s) for s in z["actions"]]
+        mem._index = {
+            "o": {s: i for i, s in enumerate(mem.objects_)},
+            "a": {s: i for i, s in enumerate(mem.actions_)},
+        }
+        mem.f2_.set_state([z["f2_object"], z["f2_action"]], [len(mem.objects_), len(mem.actions_)])
+        mem.f3_.set_state([z["f3"]], [z["f2_object"].shape[0]])
+        mem.names_ = [str(s) for s in z["names"]]
+        mem.demonstrations_ = [int(d) for d in z["demonstrations"]]
+        mem.confidence_ = np.array(z["confidence"], dtype=float)
         return mem
