@@ -283,6 +283,7 @@ class MemoryService(Service):
 
 def main(argv: list[str] | None = None) -> int:
     from procmem.bus import add_bus_args, bus_config_from_args, run_service
+    from procmem.errors import ConfigError
     from procmem.store import MemoryStore
 
     # The shared bus flag --mode (Zenoh session mode) is --zenoh-mode here: --mode is the recall mode.
@@ -300,6 +301,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--top", type=int, default=TOP, help="candidates per recognition")
     parser.add_argument("--demo-limit", type=int, default=DEMO_LIMIT, help="executions per demonstration")
     args = parser.parse_args(argv)
+    for flag, value in (("--top", args.top), ("--demo-limit", args.demo_limit)):
+        if value < 1:
+            raise ConfigError(flag, value, "must be at least 1")
     args.mode = args.zenoh_mode
     cfg = bus_config_from_args(args)
 
