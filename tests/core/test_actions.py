@@ -1,3 +1,5 @@
+import numpy as np
+
 from procmem import messages
 from procmem.core.actions import EXTRA, ActionTracker, box_overlap, select_target
 
@@ -47,13 +49,20 @@ def test_state_resets_when_seq_goes_backwards_and_without_a_hand():
     assert f is not None and f[0] == 0.0
 
 
-def test_target_is_the_overlapped_box_else_the_nearest_in_reach():
+def test_target_is_the_nearest_object_where_the_hand_is_heading():
     hand = hyp([100, 100, 20, 20], [0.0, 0.3, 1.0])
-    far = hyp([0, 0, 10, 10], [0.5, 0.3, 1.0])
-    overlapped = hyp([110, 110, 30, 30], [0.3, 0.3, 1.0])
-    near = hyp([200, 200, 10, 10], [0.05, 0.3, 1.0])
-    assert select_target(hand, [far, overlapped, near]) == 1
-    assert select_target(hand, [far, near]) == 1
-    assert select_target(hand, [far]) is None
+    left = hyp([0, 0, 10, 10], [-0.10, 0.3, 1.0])
+    right = hyp([200, 200, 10, 10], [0.12, 0.3, 1.0])
+    assert select_target(hand, [left, right]) == 0
+    assert select_target(hand, [left, right], np.array([0.5, 0.0, 0.0])) == 1  # moving right
     assert select_target(hand, []) is None
     assert box_overlap([0, 0, 10, 10], [5, 5, 10, 10]) == 0.25
+
+
+def test_velocity_is_over_the_window_before_the_frame():
+    tracker = ActionTracker()
+    assert tracker.velocity(frame(0, [0.0, 0.3, 1.0])) is None
+    tracker.features(frame(0, [0.0, 0.3, 1.0]), None)
+    tracker.features(frame(1, [0.01, 0.3, 1.0]), None)
+    v = tracker.velocity(frame(2, [0.02, 0.3, 1.0]))
+    assert v is not None and np.allclose(v, [0.1, 0.0, 0.0])

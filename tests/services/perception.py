@@ -12,10 +12,8 @@ import numpy as np
 
 from procmem import codec, keys, messages
 from procmem.bus import Bus, BusConfig, wait_for
-from procmem.core.actions import EXTRA
 from procmem.core.classifiers import LinearOvR
-from procmem.core.descriptors import sift_at_centre
-from procmem.core.recognizer import PerceptionModel
+from procmem.core.recognizer import PerceptionModel, action_dim, object_features
 from procmem.frames import make_frame
 from tests.conftest import procmem_cmd
 from tests.core.scenes import QVGA, table_scene
@@ -44,27 +42,20 @@ def blank_frame(seq: int) -> messages.Frame:
 
 
 def tiny_model() -> PerceptionModel:
-    """Objects: the scene's green-left vs red-right box patches (with noise); actions: two classes
-    told apart by the first kinematic feature (speed)."""
+    """Objects: the scene's left (green) and right (red) boxes, from segmented shifted copies of
+    the scene; actions: two classes told apart by the first kinematic feature (speed)."""
+    from procmem.core.segment import segment_frame
+
+    feats, labels = [], []
+    for shift in range(-6, 7, 2):
+        hyps = segment_frame(scene_frame(0, shift=shift))[0]
+        feats.append(object_features(hyps.objects, hyps.width))
+        labels += ["left" if h.box[0] < 130 else "right" for h in hyps.objects]
+    objects = LinearOvR().fit(np.vstack(feats), np.array(labels))
     rng = np.random.default_rng(0)
-    bgr, _, boxes = table_scene()
-    grey = bgr.mean(axis=2)
-    import cv2
-
-    def patch(name: str) -> np.ndarray:
-        x, y, w, h = boxes[name]
-        return cv2.resize(grey[y : y + h, x : x + w].astype(np.uint8), (32, 32), interpolation=cv2.INTER_AREA)
-
-    patches = [
-        np.clip(patch(n) + rng.normal(0, 4, (32, 32)), 0, 255).astype(np.uint8)
-        for n in ("left", "right") * 20
-    ]
-    objects = LinearOvR().fit(sift_at_centre(np.stack(patches)), np.array(["left", "right"] * 20))
-    n_act = 128 + EXTRA + 2
-    X = rng.normal(0, 1, (80, n_act))
+    X = rng.normal(0, 1, (80, action_dim(2)))
     y = np.where(X[:, 128] > 0, "move", "idle")
-    actions = LinearOvR().fit(X, y)
-    return PerceptionModel(objects=objects, actions=actions)
+    return PerceptionModel(objects=objects, actions=LinearOvR().fit(X, y))
 
 
 def _round_trip(bus: Bus, key: str) -> None:

@@ -41,7 +41,7 @@ def test_model_round_trip_and_clear_errors(tmp_path):
     path = tmp_path / "m.npz"
     save_model(model, path)
     loaded = load_model(path)
-    X = np.random.default_rng(0).normal(0, 1, (3, 128))
+    X = np.random.default_rng(0).normal(0, 1, (3, model.objects.coef_.shape[1]))
     assert np.array_equal(loaded.objects.decision_function(X), model.objects.decision_function(X))
     with pytest.raises(ModelError, match="does not exist"):
         load_model(tmp_path / "missing.npz")

@@ -62,7 +62,7 @@ def fill_holes(
     return out
 
 
-def depth_edges(depth: np.ndarray, *, absolute: float = 0.02, relative: float = 0.03) -> np.ndarray:
+def depth_edges(depth: np.ndarray, *, absolute: float = 0.01, relative: float = 0.02) -> np.ndarray:
     """Boolean mask of the farther pixel of every 4-neighbour pair whose depths jump.
 
     A jump is larger than ``absolute + relative * z`` metres; marking only the far side cuts an

@@ -1,6 +1,7 @@
 """Hypotheses -> Observation: object labels, the hand's action and the acted-on object.
 
-Objects: SIFT at the patch centre, one-vs-rest linear SVMs over the object classes. Action: the
+Objects: SIFT at the patch centre plus the hypothesis's height, size and aspect (as radial-basis
+bumps), one-vs-rest linear SVMs over the object classes. Action: the
 hand's SIFT, its kinematics from ``ActionTracker`` and the one-hot class of the object it acts
 on, one-vs-rest linear SVMs over the actions and idle. No hand means idle with no target.
 Per-stream state (the tracker) is keyed by ``frame_id``.
@@ -42,9 +43,52 @@ class PerceptionModel:
         if version != FEATURE_VERSION:
             raise ValueError(f"feature version {version}, this code computes version {FEATURE_VERSION}")
         n_obj, n_act = model.objects.coef_.shape[1], model.actions.coef_.shape[1]
-        if n_obj != DIM or n_act != action_dim(len(model.objects.classes_)):
+        if n_obj != OBJECT_DIM or n_act != action_dim(len(model.objects.classes_)):
             raise ValueError(f"weights of {n_obj}/{n_act} features do not fit feature version {version}")
         return model
+
+
+HEIGHT_CENTRES = np.arange(0.0, 0.27, 0.02)
+"""Metres above the table: radial-basis bumps make the height usable by a linear classifier."""
+SIZE_CENTRES = np.arange(-3.5, -0.9, 0.25)
+"""log of the box's metric size (sqrt(area) * depth / focal length at 320 px width)."""
+ASPECT_CENTRES = np.arange(-1.25, 1.3, 0.25)
+"""log(box width / box height)."""
+QVGA_FOCAL = 285.17
+"""The sim camera's focal length at 320x240 (PrimeSense Carmine); the size feature's unit."""
+OBJECT_DIM = DIM + len(HEIGHT_CENTRES) + len(SIZE_CENTRES) + len(ASPECT_CENTRES)
+
+
+def rbf(values: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """(n, len(centres)) Gaussian bumps one centre spacing wide."""
+    width = float(centres[1] - centres[0])
+    return np.exp(-0.5 * ((np.asarray(values, np.float64)[:, None] - centres[None, :]) / width) ** 2)
+
+
+def geometry(objects: list[messages.Hypothesis], image_width: int) -> np.ndarray:
+    """Height above the table, metric size and aspect ratio of each hypothesis, as bumps.
+
+    The paper classifies SIFT alone; these measurably separate objects that look alike in a
+    32x32 grey patch (a box and a dish, a cup and a bottle) and cost nothing.
+    """
+    if not objects:
+        return np.zeros((0, OBJECT_DIM - DIM))
+    height = np.array([o.height for o in objects])
+    z = np.array([max(o.centroid[2], 0.05) for o in objects])
+    size = np.sqrt([max(o.area, 1) for o in objects]) * z * (320.0 / max(image_width, 1)) / QVGA_FOCAL
+    aspect = np.log([max(o.box[2], 1) / max(o.box[3], 1) for o in objects])
+    return np.hstack(
+        [rbf(height, HEIGHT_CENTRES), rbf(np.log(size), SIZE_CENTRES), rbf(aspect, ASPECT_CENTRES)]
+    )
+
+
+def object_features(
+    objects: list[messages.Hypothesis], image_width: int, sift: np.ndarray | None = None
+) -> np.ndarray:
+    """(n, OBJECT_DIM): each hypothesis's SIFT (computed unless given) and its geometry."""
+    if sift is None:
+        sift = sift_at_centre(patches(objects))
+    return np.hstack([sift, geometry(objects, image_width)])
 
 
 def action_dim(n_object_classes: int) -> int:
@@ -73,14 +117,14 @@ def frame_features(
     """Object descriptors and labels, the target, and the action feature (None without a hand)."""
     hand = hyps.hand
     desc = sift_at_centre(patches([*hyps.objects, *([hand] if hand is not None else [])]))
-    obj_desc = desc[: len(hyps.objects)]
+    obj_desc = object_features(hyps.objects, hyps.width, desc[: len(hyps.objects)])
     scores = (
         model_objects.decision_function(obj_desc)
         if len(obj_desc)
         else np.zeros((0, len(model_objects.classes_)))
     )
     labels = [str(model_objects.classes_[k]) for k in np.argmax(scores, axis=1)] if len(obj_desc) else []
-    target = select_target(hand, hyps.objects) if hand is not None else None
+    target = select_target(hand, hyps.objects, tracker.velocity(hyps)) if hand is not None else None
     kin = tracker.features(hyps, target)
     action = None
     if hand is not None and kin is not None:

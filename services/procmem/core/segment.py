@@ -39,6 +39,7 @@ class SegmentParams:
     hand_margin: int = 2
     fill_radius: int = 2
     floating: float = 0.04
+    hand_length: float = 0.13
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,6 +131,54 @@ def _arm_labels(
     return arm
 
 
+def _hand_part(blob: np.ndarray, depth: np.ndarray, intr: Intrinsics, length: float) -> np.ndarray:
+    """The hand end of a skin region that enters the image from its border (a bare forearm).
+
+    The tip is the region's pixel farthest from where it crosses the border; the hand is what
+    lies within ``length`` metres (in the image, at the tip's depth) of the tip. Regions that do
+    not touch the border are the hand already.
+    """
+    height, width = blob.shape
+    m = 3
+    edge = np.zeros_like(blob)
+    edge[:m, :] = edge[-m:, :] = True
+    edge[:, :m] = edge[:, -m:] = True
+    ys, xs = np.nonzero(blob & edge)
+    if len(xs) == 0:
+        return blob
+    entry = np.array([xs.mean(), ys.mean()])
+    ys, xs = np.nonzero(blob)
+    d2 = (xs - entry[0]) ** 2 + (ys - entry[1]) ** 2
+    tip = int(np.argmax(d2))
+    z = float(depth[ys[tip], xs[tip]]) or float(np.median(depth[ys, xs]))
+    radius = length * intr.fx / max(z, 0.1)
+    keep = (xs - xs[tip]) ** 2 + (ys - ys[tip]) ** 2 <= radius * radius
+    out = np.zeros_like(blob)
+    out[ys[keep], xs[keep]] = True
+    return out
+
+
+def _nested_groups(stats: np.ndarray, order: list[int], inside: float = 0.8) -> list[list[int]]:
+    """Components grouped with the larger one whose box holds ``inside`` of theirs (largest first).
+
+    A depth cut also splits an object from its own far parts (the inside of a pot or cup seen
+    through its opening); such a part lies within the object's box, so it is merged back.
+    """
+    groups: list[list[int]] = []
+    for k in order:
+        x, y, w, h = stats[k, :4]
+        for g in groups:
+            gx, gy, gw, gh = stats[g[0], :4]
+            iw = min(x + w, gx + gw) - max(x, gx)
+            ih = min(y + h, gy + gh) - max(y, gy)
+            if iw > 0 and ih > 0 and iw * ih >= inside * w * h:
+                g.append(k)
+                break
+        else:
+            groups.append([k])
+    return groups
+
+
 def segment(
     bgr: np.ndarray,
     depth_m: np.ndarray,
@@ -157,8 +206,11 @@ def segment(
     blob = largest_blob(skin_mask, min_area=params.hand_min_area * area_scale)
     hand, ring = None, None
     if blob is not None:
-        bx, by, bw, bh = blob.box
-        hand = _region(blob.mask[by : by + bh, bx : bx + bw], blob.box, blob.area, depth, h, grey, intr)
+        hand_mask = _hand_part(blob.mask, depth, intr, params.hand_length)
+        ys, xs = np.nonzero(hand_mask)
+        box = [int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1)]
+        local = hand_mask[box[1] : box[1] + box[3], box[0] : box[0] + box[2]]
+        hand = _region(local, box, int(len(xs)), depth, h, grey, intr)
         k = 2 * params.hand_margin * scale + 1
         hand_u8 = blob.mask.astype(np.uint8)
         cut |= cv2.dilate(hand_u8, np.ones((k, k), np.uint8)).astype(bool)
@@ -169,12 +221,17 @@ def segment(
     arm = _arm_labels(labels, stats, ring, h, params.floating)
     order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if k not in arm]
     objects = []
-    for k in order:
-        if stats[k, cv2.CC_STAT_AREA] < params.min_area * area_scale:
-            break  # sorted by area
-        x, y, w, hh = (int(v) for v in stats[k, :4])
-        local = labels[y : y + hh, x : x + w] == k
-        objects.append(_region(local, [x, y, w, hh], int(stats[k, 4]), depth, h, grey, intr))
+    for group in _nested_groups(stats, order):
+        x0, y0 = stats[group, 0].min(), stats[group, 1].min()
+        x1, y1 = (stats[group, 0] + stats[group, 2]).max(), (stats[group, 1] + stats[group, 3]).max()
+        area = int(stats[group, 4].sum())
+        if area < params.min_area * area_scale:
+            continue
+        local = np.isin(labels[y0:y1, x0:x1], group)
+        objects.append(
+            _region(local, [int(x0), int(y0), int(x1 - x0), int(y1 - y0)], area, depth, h, grey, intr)
+        )
+    objects.sort(key=lambda r: -r.area)
     return Segmentation(status="ok", plane=plane, objects=objects, hand=hand, above=above, heights=h)
 
 

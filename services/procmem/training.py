@@ -1,0 +1,89 @@
+"""Training samples from sim recordings: segment every frame, then label what segmentation found.
+
+Object samples are the hypotheses matched to a ground-truth object at IoU >= 0.5 (one-to-one),
+labelled with that object's class. Action samples are the frames with a hand hypothesis,
+labelled with the truth's action, their features computed exactly as recognition computes them
+(same tracker, same target selection, the trained object classifier's label of the target).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from procmem import messages
+from procmem.core.actions import ActionTracker
+from procmem.core.classifiers import LinearOvR
+from procmem.core.descriptors import DIM
+from procmem.core.matching import match_boxes
+from procmem.core.recognizer import OBJECT_DIM, PerceptionModel, frame_features, object_features
+from procmem.core.segment import SegmentParams, segment_frame
+from procmem.perception_data import labelled_frames
+
+ACTION_C = 0.1
+"""Regularisation that measured best on held-out seeds (0.78 vs 0.75 at C = 0.03)."""
+Segmented = list[tuple[messages.Hypotheses, messages.GroundTruth]]
+
+
+def segment_recording(path: Path, params: SegmentParams | None = None) -> Segmented:
+    """Every frame of a recording through segmentation, with its ground truth."""
+    return [(segment_frame(f, params or SegmentParams())[0], t) for f, t in labelled_frames(path)]
+
+
+def object_samples(streams: Iterable[Segmented]) -> tuple[np.ndarray, np.ndarray]:
+    """(object features, labels) of the hypotheses matched to a truth object."""
+    descs: list[np.ndarray] = []
+    labels: list[str] = []
+    for stream in streams:
+        for hyps, truth in stream:
+            matched = match_boxes([h.box for h in hyps.objects], [o.box for o in truth.objects])
+            if not matched:
+                continue
+            idx = sorted(matched)
+            descs.append(object_features([hyps.objects[i] for i in idx], hyps.width))
+            labels.extend(truth.objects[matched[i]].label for i in idx)
+    if not labels:
+        return np.zeros((0, OBJECT_DIM)), np.zeros(0, str)
+    return np.vstack(descs), np.asarray(labels)
+
+
+def action_samples(objects: LinearOvR, streams: Iterable[Segmented]) -> tuple[np.ndarray, np.ndarray]:
+    """(action features, truth actions) of every frame with a hand, each stream from its start."""
+    feats: list[np.ndarray] = []
+    labels: list[str] = []
+    for stream in streams:
+        tracker = ActionTracker()
+        for hyps, truth in stream:
+            f = frame_features(objects, tracker, hyps)
+            if f.action is not None:
+                feats.append(f.action)
+                labels.append(truth.action)
+    return np.vstack(feats), np.asarray(labels)
+
+
+@dataclass(frozen=True, slots=True)
+class TrainReport:
+    recordings: int
+    frames: int
+    object_samples: dict[str, int]
+    action_samples: dict[str, int]
+
+
+def _counts(y: np.ndarray) -> dict[str, int]:
+    values, counts = np.unique(y, return_counts=True)
+    return {str(v): int(c) for v, c in zip(values, counts, strict=True)}
+
+
+def train(
+    streams: list[Segmented], *, object_c: float = 1.0, action_c: float = ACTION_C
+) -> tuple[PerceptionModel, TrainReport]:
+    """Both classifiers from segmented recordings."""
+    X, y = object_samples(streams)
+    objects = LinearOvR(C=object_c).fit(X, y)
+    A, a = action_samples(objects, streams)
+    actions = LinearOvR(C=action_c, scale_from=DIM).fit(A, a)
+    report = TrainReport(len(streams), sum(len(s) for s in streams), _counts(y), _counts(a))
+    return PerceptionModel(objects=objects, actions=actions), report
