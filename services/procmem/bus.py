@@ -212,6 +212,24 @@ class Bus:
 
         self._declared.append(self._session().declare_queryable(key, on_query))
 
+    def serve_queries(self, service: Service, rejections: Rejections) -> None:
+        """Answer gets on the service's queryable key expression with ``service.answer``."""
+        prefix = self.key("")
+
+        def on_query(query: zenoh.Query) -> None:
+            key = str(query.key_expr)
+            try:
+                reply_key, msg = service.answer(key[len(prefix) :], str(query.parameters))
+            except ProcmemError as exc:
+                rejections.add(key, exc)
+                query.reply_err(str(exc))
+                return
+            payload, encoding = codec.encode(msg)
+            query.reply(self.key(reply_key), payload, encoding=zenoh.Encoding(encoding))
+
+        assert service.queryable is not None
+        self._declared.append(self._session().declare_queryable(self.key(service.queryable), on_query))
+
     def alive(self) -> None:
         """Hold this program's liveliness token (``procmem/<ns>/alive/<name>``) until close."""
         token = self._session().liveliness().declare_token(keys.alive_key(self.cfg.namespace, self.name))
@@ -256,6 +274,8 @@ def serve(service: Service, cfg: BusConfig, stop: threading.Event) -> Rejections
         ring = frozenset(t.key(cfg.namespace) for t in keys.TOPICS if t.qos == "stream" and cfg.qos == "live")
         inbox = Inbox(ring_keys=ring)
         bus.subscribe([bus.key(s) for s in service.inputs], inbox)
+        if service.queryable is not None:
+            bus.serve_queries(service, rejections)
         bus.alive()
         log.info(
             "%s: ready on %s (namespace %s, %s)", service.name, ", ".join(cfg.connect), cfg.namespace, cfg.qos

@@ -29,7 +29,6 @@ from procmem.core.fusion_art import FusionART
 from procmem.service import Output, Service
 
 if TYPE_CHECKING:
-    from procmem.bus import Bus, BusConfig
     from procmem.store import MemoryStore
 
 __all__ = ["FusionART", "MemoryService", "ProceduralMemory", "main"]
@@ -52,6 +51,7 @@ class MemoryService(Service):
     name = "memory"
     inputs = (keys.EXECUTION_STREAM, "ack/voting")
     outputs = (keys.TASK_RECOGNIZED, keys.PROCEDURE_LEARNED)
+    queryable = "memory/**"
 
     def __init__(
         self, store: MemoryStore, *, mode: Mode = "seed", demo_limit: int = DEMO_LIMIT, top: int = TOP
@@ -69,8 +69,6 @@ class MemoryService(Service):
         self.processed = 0
         self.pending: list[messages.Ack] = []
         self.learned = self.recognitions = self.ignored = 0
-        self._query_bus: Bus | None = None
-        self._queryable: Any = None
         log.info(
             "memory: %d procedures from %d demonstrations in %s",
             self.memory.n_procedures,
@@ -244,38 +242,15 @@ class MemoryService(Service):
             cue.append((obj, act))
         return self.recognition(cue, seq=0, stamp_ns=0, mode=mode)  # type: ignore[arg-type]
 
-    def open_queryable(self, cfg: BusConfig) -> None:
-        """Answer ``procmem/<ns>/memory/**`` from a second session (replies never block the inbox)."""
-        import zenoh
-
-        from procmem import codec
-        from procmem.bus import Bus
-
-        prefix = keys.memory_key(cfg.namespace, "")
-
-        def on_query(query: zenoh.Query) -> None:
-            key = str(query.key_expr)
-            try:
-                answer = self.query(key.removeprefix(prefix), str(query.parameters))
-            except Exception as exc:  # a query must never take the service down
-                log.exception("memory: query %s failed", key)
-                answer = messages.ReplyError(error=f"internal error: {exc}")
-            if "*" in key:
-                key = keys.memory_key(
-                    cfg.namespace, "error" if isinstance(answer, messages.ReplyError) else "stats"
-                )
-            payload, encoding = codec.encode(answer)
-            query.reply(key, payload, encoding=zenoh.Encoding(encoding))
-
-        bus = self._query_bus = Bus(cfg, "memory-query")
-        bus.__enter__()
-        assert bus.session is not None
-        self._queryable = bus.session.declare_queryable(keys.memory_key(cfg.namespace), on_query)
+    def answer(self, key: str, parameters: str) -> tuple[str, Any]:
+        """Gets on ``memory/**``: reply on the asked key, or on memory/stats|error for a wildcard."""
+        path = key.removeprefix("memory/")
+        answer = self.query(path, parameters)
+        if "*" in key:
+            key = "memory/error" if isinstance(answer, messages.ReplyError) else "memory/stats"
+        return key, answer
 
     def close(self) -> None:
-        if self._query_bus is not None:
-            self._queryable.undeclare()
-            self._query_bus.close()
         self.store.close()
         if self.ignored:
             log.warning("memory: ignored %d unexpected messages", self.ignored)
@@ -311,7 +286,6 @@ def main(argv: list[str] | None = None) -> int:
         service = MemoryService(
             MemoryStore(args.db), mode=args.recall_mode, demo_limit=args.demo_limit, top=args.top
         )
-        service.open_queryable(cfg)
         return service
 
     return run_service(build, cfg)

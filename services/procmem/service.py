@@ -25,6 +25,8 @@ class Service:
     inputs: ClassVar[tuple[str, ...]]
     """Key expressions relative to ``procmem/<namespace>/``, e.g. ``"frame"`` or ``"execution/**"``."""
     outputs: ClassVar[tuple[Topic, ...]]
+    queryable: ClassVar[str | None] = None
+    """A key expression (relative) this service answers gets on, with ``answer``; None for none."""
 
     _acks: int = 0
 
@@ -51,6 +53,13 @@ class Service:
         )
         self._acks += 1
         return ack
+
+    def answer(self, key: str, parameters: str) -> tuple[str, Any]:
+        """Reply to a get on ``key`` (relative) with ``parameters``: (relative reply key, message).
+
+        Called on a Zenoh thread, concurrently with ``handle``: guard shared state.
+        """
+        raise NotImplementedError
 
     def close(self) -> None:
         """Release resources when the service stops (optional)."""
