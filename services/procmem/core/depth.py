@@ -70,15 +70,18 @@ def depth_edges(depth: np.ndarray, *, absolute: float = 0.01, relative: float = 
     """
     z = np.asarray(depth, np.float32)
     edges = np.zeros(z.shape, bool)
+    rel = np.float32(relative)
     for axis in (0, 1):
         a = z[:-1, :] if axis == 0 else z[:, :-1]
         b = z[1:, :] if axis == 0 else z[:, 1:]
-        valid = (a > 0) & (b > 0)
-        jump = valid & (np.abs(a - b) > absolute + relative * np.minimum(a, b))
+        diff = a - b
+        thr = np.float32(absolute) + rel * np.minimum(a, b)
+        far_a = diff > thr  # a is farther
+        far_b = -diff > thr
         if axis == 0:
-            edges[:-1, :] |= jump & (a > b)
-            edges[1:, :] |= jump & (b > a)
+            edges[:-1, :] |= far_a & (b > 0)
+            edges[1:, :] |= far_b & (a > 0)
         else:
-            edges[:, :-1] |= jump & (a > b)
-            edges[:, 1:] |= jump & (b > a)
+            edges[:, :-1] |= far_a & (b > 0)
+            edges[:, 1:] |= far_b & (a > 0)
     return edges

@@ -58,8 +58,8 @@ def sample_points(depth: np.ndarray, intr: Intrinsics, stride: int) -> np.ndarra
 
 def _refit(points: np.ndarray) -> tuple[np.ndarray, float]:
     centre = points.mean(axis=0)
-    cov = np.cov((points - centre).T)
-    normal = np.linalg.eigh(cov)[1][:, 0]
+    centred = points - centre
+    normal = np.linalg.eigh(centred.T @ centred)[1][:, 0]
     d = -float(normal @ centre)
     if d < 0:
         normal, d = -normal, -d

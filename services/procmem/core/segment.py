@@ -18,7 +18,7 @@ import numpy as np
 from procmem import messages
 from procmem.core.depth import depth_edges, fill_holes
 from procmem.core.plane import Intrinsics, Plane, fit_plane, heights, rays, sample_points
-from procmem.core.skin import SkinHistogram, largest_blob, skin_rule
+from procmem.core.skin import Blob, SkinHistogram, largest_blob, skin_rule
 from procmem.errors import SchemaError
 from procmem.frames import bgr_of, frame_arrays
 
@@ -86,29 +86,29 @@ def _region(
     x, y, w, hh = box
     sl = (slice(y, y + hh), slice(x, x + w))
     m = mask  # the region's mask inside its box
-    z = depth[sl][m]
-    valid = z > 0
-    xn, yn = rays(depth.shape[0], depth.shape[1], intr)
+    z = depth[sl]
+    valid = m & (z > 0)
     if valid.any():
+        xn, yn = rays(depth.shape[0], depth.shape[1], intr)
         zs = z[valid]
         centroid = [
-            float((xn[sl][m][valid] * zs).mean()),
-            float((yn[sl][m][valid] * zs).mean()),
+            float(np.dot(xn[sl][valid], zs)) / len(zs),
+            float(np.dot(yn[sl][valid], zs)) / len(zs),
             float(zs.mean()),
         ]
-        top = float(h[sl][m][valid].max())
+        top = float(h[sl][valid].max())
     else:
         centroid, top = [0.0, 0.0, 0.0], 0.0
     patch = cv2.resize(grey[sl], (PATCH, PATCH), interpolation=cv2.INTER_AREA)
     return Region(box=box, area=area, centroid=centroid, height=top, angle=_angle(m), patch=patch, mask=m)
 
 
-def _table_region(plane: Plane, h: np.ndarray, threshold: float) -> np.ndarray:
-    """Image region of the table: the convex hull of its inlier pixels."""
-    ys, xs = np.nonzero(np.abs(h[::4, ::4]) < threshold)
+def _table_region(h: np.ndarray, threshold: float, stride: int) -> np.ndarray:
+    """Image region of the table: the convex hull of its inlier pixels on the sampling grid."""
+    ys, xs = np.nonzero(np.abs(h[stride // 2 :: stride, stride // 2 :: stride]) < threshold)
     hull = np.zeros(h.shape, np.uint8)
     if len(xs) >= 3:
-        pts = np.stack([xs * 4, ys * 4], axis=1).astype(np.int32)
+        pts = (np.stack([xs, ys], axis=1) * stride + stride // 2).astype(np.int32)
         cv2.fillConvexPoly(hull, cv2.convexHull(pts), 1)
     return hull.astype(bool)
 
@@ -120,7 +120,7 @@ def _arm_labels(
     metres above the table: pieces of the sleeve or forearm (objects stand on the table)."""
     height, width = labels.shape
     x, y, w, hh = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3]
-    m = 6 * max(1, round(width / 320))  # the table hull is traced on every 4th pixel
+    m = 10 * max(1, round(width / 320))  # the table hull is traced on the sampling grid
     border = np.flatnonzero((x <= m) | (y <= m) | (x + w >= width - m) | (y + hh >= height - m))
     touching = set(np.unique(labels[ring]).tolist()) if ring is not None else set()
     arm = set()
@@ -131,31 +131,34 @@ def _arm_labels(
     return arm
 
 
-def _hand_part(blob: np.ndarray, depth: np.ndarray, intr: Intrinsics, length: float) -> np.ndarray:
-    """The hand end of a skin region that enters the image from its border (a bare forearm).
+def _hand_part(
+    blob: Blob, depth: np.ndarray, intr: Intrinsics, length: float
+) -> tuple[list[int], np.ndarray]:
+    """Box and box-local mask of the hand end of a skin region that enters from the image border.
 
     The tip is the region's pixel farthest from where it crosses the border; the hand is what
     lies within ``length`` metres (in the image, at the tip's depth) of the tip. Regions that do
     not touch the border are the hand already.
     """
-    height, width = blob.shape
+    height, width = blob.mask.shape
+    bx, by, bw, bh = blob.box
+    local = blob.mask[by : by + bh, bx : bx + bw]
+    ys, xs = np.nonzero(local)
+    xs, ys = xs + bx, ys + by
     m = 3
-    edge = np.zeros_like(blob)
-    edge[:m, :] = edge[-m:, :] = True
-    edge[:, :m] = edge[:, -m:] = True
-    ys, xs = np.nonzero(blob & edge)
-    if len(xs) == 0:
-        return blob
-    entry = np.array([xs.mean(), ys.mean()])
-    ys, xs = np.nonzero(blob)
-    d2 = (xs - entry[0]) ** 2 + (ys - entry[1]) ** 2
-    tip = int(np.argmax(d2))
+    on_edge = (xs < m) | (ys < m) | (xs >= width - m) | (ys >= height - m)
+    if not on_edge.any():
+        return blob.box, local
+    entry_x, entry_y = xs[on_edge].mean(), ys[on_edge].mean()
+    tip = int(np.argmax((xs - entry_x) ** 2 + (ys - entry_y) ** 2))
     z = float(depth[ys[tip], xs[tip]]) or float(np.median(depth[ys, xs]))
     radius = length * intr.fx / max(z, 0.1)
     keep = (xs - xs[tip]) ** 2 + (ys - ys[tip]) ** 2 <= radius * radius
-    out = np.zeros_like(blob)
-    out[ys[keep], xs[keep]] = True
-    return out
+    xs, ys = xs[keep], ys[keep]
+    box = [int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1)]
+    out = np.zeros((box[3], box[2]), bool)
+    out[ys - box[1], xs - box[0]] = True
+    return box, out
 
 
 def _nested_groups(stats: np.ndarray, order: list[int], inside: float = 0.8) -> list[list[int]]:
@@ -198,7 +201,7 @@ def segment(
         return Segmentation(status="no_plane")
     h = heights(depth, plane, intr)
     above = (h > params.min_height) & (h < params.max_height)
-    above &= _table_region(plane, h, 2 * params.plane_threshold)
+    above &= _table_region(h, 2 * params.plane_threshold, params.stride * scale)
     cut = depth_edges(depth)
     area_scale = scale * scale
     skin_mask = skin.mask(bgr) if skin is not None else skin_rule(bgr)
@@ -206,11 +209,8 @@ def segment(
     blob = largest_blob(skin_mask, min_area=params.hand_min_area * area_scale)
     hand, ring = None, None
     if blob is not None:
-        hand_mask = _hand_part(blob.mask, depth, intr, params.hand_length)
-        ys, xs = np.nonzero(hand_mask)
-        box = [int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1)]
-        local = hand_mask[box[1] : box[1] + box[3], box[0] : box[0] + box[2]]
-        hand = _region(local, box, int(len(xs)), depth, h, grey, intr)
+        box, local = _hand_part(blob, depth, intr, params.hand_length)
+        hand = _region(local, box, int(local.sum()), depth, h, grey, intr)
         k = 2 * params.hand_margin * scale + 1
         hand_u8 = blob.mask.astype(np.uint8)
         cut |= cv2.dilate(hand_u8, np.ones((k, k), np.uint8)).astype(bool)
@@ -227,7 +227,8 @@ def segment(
         area = int(stats[group, 4].sum())
         if area < params.min_area * area_scale:
             continue
-        local = np.isin(labels[y0:y1, x0:x1], group)
+        window = labels[y0:y1, x0:x1]
+        local = window == group[0] if len(group) == 1 else np.isin(window, group)
         objects.append(
             _region(local, [int(x0), int(y0), int(x1 - x0), int(y1 - y0)], area, depth, h, grey, intr)
         )
