@@ -44,3 +44,14 @@ def test_depth_edges_mark_the_far_side_only():
     assert edges[:, 3].all() and not edges[:, 2].any()
     assert edges.sum() == 4
     assert not depth_edges(np.full((4, 6), 0.8, np.float32)).any()
+
+
+def test_height_steps_mark_the_lower_side_of_a_step():
+    from procmem.core.depth import height_steps
+
+    h = np.zeros((3, 6), np.float32)
+    h[:, 3:] = 0.03  # something 3 cm tall from column 3 on
+    steps = height_steps(h, 0.012)
+    assert steps[:, 2].all() and steps.sum() == 3
+    ramp = np.tile(np.linspace(0, 0.05, 6, dtype=np.float32), (3, 1))  # 1 cm per pixel: a slope
+    assert not height_steps(ramp, 0.012).any()

@@ -85,3 +85,21 @@ def depth_edges(depth: np.ndarray, *, absolute: float = 0.01, relative: float = 
             edges[:, :-1] |= far_a & (b > 0)
             edges[:, 1:] |= far_b & (a > 0)
     return edges
+
+
+def height_steps(heights: np.ndarray, step: float, reach: int = 1) -> np.ndarray:
+    """Boolean mask of the lower pixel of every pair ``reach`` pixels apart (along a row or a
+    column) whose heights above the table differ by more than ``step`` metres: the foot of
+    something standing against something else, which a depth jump along the ray misses when
+    seen from above. (Comparing pixels two apart also cut sloped faces and split objects.)"""
+    h = np.asarray(heights, np.float32)
+    steps = np.zeros(h.shape, bool)
+    s = np.float32(step)
+    r = reach
+    dy = h[:-r, :] - h[r:, :]
+    steps[r:, :] |= dy > s
+    steps[:-r, :] |= -dy > s
+    dx = h[:, :-r] - h[:, r:]
+    steps[:, r:] |= dx > s
+    steps[:, :-r] |= -dx > s
+    return steps

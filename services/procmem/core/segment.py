@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from procmem import messages
-from procmem.core.depth import depth_edges, fill_holes
+from procmem.core.depth import depth_edges, fill_holes, height_steps
 from procmem.core.plane import Intrinsics, Plane, fit_plane, heights, rays, sample_points
 from procmem.core.skin import Blob, SkinHistogram, largest_blob, skin_rule
 from procmem.errors import SchemaError
@@ -40,6 +40,7 @@ class SegmentParams:
     fill_radius: int = 2
     floating: float = 0.04
     hand_length: float = 0.13
+    step: float = 0.012
 
 
 @dataclass(frozen=True, slots=True)
@@ -161,24 +162,36 @@ def _hand_part(
     return box, out
 
 
-def _nested_groups(stats: np.ndarray, order: list[int], inside: float = 0.8) -> list[list[int]]:
-    """Components grouped with the larger one whose box holds ``inside`` of theirs (largest first).
+def _nested_groups(
+    stats: np.ndarray, order: list[int], labels: np.ndarray, h: np.ndarray, inside: float = 0.8
+) -> list[list[int]]:
+    """Components grouped with the larger one whose box holds ``inside`` of theirs and that rises
+    above them (largest first).
 
     A depth cut also splits an object from its own far parts (the inside of a pot or cup seen
-    through its opening); such a part lies within the object's box, so it is merged back.
+    through its opening): such a part lies within the object's box and below its rim, so it is
+    merged back. Something lying on a larger object (bread on a dish) rises above it and stays.
     """
+
+    def top(k: int) -> float:
+        x, y, w, hh = stats[k, :4]
+        window = (slice(y, y + hh), slice(x, x + w))
+        return float(h[window][labels[window] == k].max())
+
     groups: list[list[int]] = []
+    tops: list[float] = []
     for k in order:
-        x, y, w, h = stats[k, :4]
-        for g in groups:
+        x, y, w, hh = stats[k, :4]
+        for g, g_top in zip(groups, tops, strict=True):
             gx, gy, gw, gh = stats[g[0], :4]
             iw = min(x + w, gx + gw) - max(x, gx)
-            ih = min(y + h, gy + gh) - max(y, gy)
-            if iw > 0 and ih > 0 and iw * ih >= inside * w * h:
+            ih = min(y + hh, gy + gh) - max(y, gy)
+            if iw > 0 and ih > 0 and iw * ih >= inside * w * hh and top(k) < g_top:
                 g.append(k)
                 break
         else:
             groups.append([k])
+            tops.append(top(k))
     return groups
 
 
@@ -202,7 +215,7 @@ def segment(
     h = heights(depth, plane, intr)
     above = (h > params.min_height) & (h < params.max_height)
     above &= _table_region(h, 2 * params.plane_threshold, params.stride * scale)
-    cut = depth_edges(depth)
+    cut = depth_edges(depth) | height_steps(h, params.step)
     area_scale = scale * scale
     skin_mask = skin.mask(bgr) if skin is not None else skin_rule(bgr)
     skin_mask[cut | ~(h > params.min_height)] = 0  # a hand is above the table; wooden tabletops are not
@@ -221,7 +234,7 @@ def segment(
     arm = _arm_labels(labels, stats, ring, h, params.floating)
     order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if k not in arm]
     objects = []
-    for group in _nested_groups(stats, order):
+    for group in _nested_groups(stats, order, labels, h):
         x0, y0 = stats[group, 0].min(), stats[group, 1].min()
         x1, y1 = (stats[group, 0] + stats[group, 2]).max(), (stats[group, 1] + stats[group, 3]).max()
         area = int(stats[group, 4].sum())
