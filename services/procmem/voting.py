@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import collections
 import logging
+from collections.abc import Callable
 from typing import Any
 
 from procmem import keys, messages
@@ -91,14 +92,13 @@ class VotingService(Service):
         if control.frame_seq >= 0:
             self.held.append(control)
             return self._release(lambda c: c.frame_seq <= self.last_seq)
-        # a new stream: what is held can never be reached now, so release it, then reset seq tracking
-        out = self._release(lambda c: True)
+        # a new stream: the frames held marks wait for can no longer come, so all go now, in order
         self.held.append(control)
-        out += self._release(lambda c: True)
+        out = self._release(lambda c: True)
         self.last_seq = -1
         return out
 
-    def _release(self, ready: Any) -> list[Output]:
+    def _release(self, ready: Callable[[messages.DemoControl], bool]) -> list[Output]:
         """Forward held marks from the head while ``ready``, each after closing the open execution."""
         out: list[Output] = []
         while self.held and ready(self.held[0]):
