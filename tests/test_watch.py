@@ -112,3 +112,16 @@ def test_lines_summarise_bytes_and_long_lists() -> None:
         "objects=[2 items]" in text and "patch=<1024 bytes>" in text and "plane=[0.0,-0.7,-0.7,0.6]" in text
     )
     assert line("k", b"", FRAME_ENCODING).startswith("k REJECTED (")
+
+
+def test_a_bad_key_expression_is_one_line(router: Router) -> None:
+    proc = subprocess.run(
+        procmem_cmd("watch", "a//b", "-e", router.endpoint), capture_output=True, text=True, timeout=20
+    )
+    assert proc.returncode == 1
+    assert (
+        proc.stderr.strip()
+        .splitlines()[-1]
+        .startswith("procmem: error: invalid key expression 'procmem/default/a//b': ")
+    )
+    assert "procmem: error:" not in "".join(proc.stderr.strip().splitlines()[:-1])

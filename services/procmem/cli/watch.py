@@ -126,7 +126,8 @@ def run(args: argparse.Namespace) -> int:
         try:
             b.subscribe([expr], inbox)
         except zenoh.ZError as exc:
-            raise ConfigError("key expression", expr, str(exc).splitlines()[0]) from None
+            reason = str(exc).splitlines()[0].split(" at /")[0]  # drop zenoh's Rust source location
+            raise ConfigError("key expression", expr, reason) from None
         logging.getLogger(__name__).info("watch: listening on %s", expr)
         while not stop.is_set() and (args.count is None or seen < args.count):
             item = inbox.get(timeout=0.1)
