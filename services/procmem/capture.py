@@ -198,6 +198,8 @@ def run(
             cfg.qos,
         )
         stats = stream(source, b.publish, stop, report_s, loop=loop)
+        if getattr(source, "standby", False):
+            stop.wait()
         time.sleep(LINGER_S)
     log.info("capture: stopped after %s", stats.line())
     return stats

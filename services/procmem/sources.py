@@ -20,7 +20,7 @@ from procmem.errors import ConfigError, ProcmemError
 from procmem.messages import DemoControl, Frame
 
 DEFAULT_FPS = 30.0
-SPECS = "sim:SCENARIO[:SEED] | mcap:FILE | tum:DIR | realsense"
+SPECS = "sim:SCENARIO[:SEED] | mcap:FILE | tum:DIR | realsense | none"
 
 
 class SourceError(ProcmemError):
@@ -229,6 +229,23 @@ class RealSenseSource:
         self._pipeline.stop()
 
 
+class StandbySource:
+    """``none``: no camera attached yet; capture holds its token and publishes nothing until stopped.
+
+    What ``procmem demo`` runs, while lockstep replay plays the camera's part.
+    """
+
+    name = "none"
+    dropped = 0
+    standby = True
+
+    def items(self) -> Iterator[Item]:
+        return iter(())
+
+    def close(self) -> None:
+        pass
+
+
 def open_source(spec: str, fps: float | None = None) -> Source:
     """Parse a ``--source`` spec and open it (ConfigError for a bad spec, SourceError if unavailable)."""
     kind, _, rest = spec.partition(":")
@@ -240,4 +257,6 @@ def open_source(spec: str, fps: float | None = None) -> Source:
         return SimSource(rest, fps)
     if kind == "realsense" and not rest:
         return RealSenseSource(fps)
+    if kind == "none" and not rest:
+        return StandbySource()
     raise ConfigError("--source", spec, f"use {SPECS}")

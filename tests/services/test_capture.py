@@ -390,3 +390,25 @@ def test_an_undecodable_recorded_frame_is_skipped_and_counted(tmp_path: Path) ->
     assert [(f.seq, int(frame_arrays(f)[0][0, 0, 0])) for f in frames] == [(0, 0), (1, 2)]
     assert (stats.rejected, stats.frames) == (1, 2)
     assert "1 undecodable" in stats.line()
+
+
+def test_a_standby_camera_holds_its_token_publishes_nothing_and_stops_on_sigterm(router: Router) -> None:
+    with Bus(BusConfig(connect=(router.endpoint,), namespace="test"), "test") as listener:
+        inbox = Inbox()
+        listener.subscribe([listener.key("**")], inbox)
+        proc = subprocess.Popen(
+            procmem_cmd("run", "capture", "--source", "none", "-e", router.endpoint, "-n", "test"),
+            stderr=subprocess.PIPE,
+            text=True,
+            env=ENV,
+        )
+        try:
+            assert wait_for(lambda: "capture" in listener.alive_services(0.5), 20)
+            assert inbox.get(timeout=1.0) is None
+            proc.send_signal(signal.SIGTERM)
+            _, err = proc.communicate(timeout=5)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        assert proc.returncode == 0, err
