@@ -140,7 +140,8 @@ def random_scene(rng: np.random.Generator, distractors: int) -> dict[str, Placed
 
 
 def perform_random(script: Script, rng: np.random.Generator, executions: int) -> None:
-    """Episodes (grasp, move, 0-2 of tilt/move, put_down; or push_down) until ``executions`` are done."""
+    """Episodes until ``executions`` are done: grasp, move, tilt (p 0.8), another move (p 0.3),
+    put_down; or, when the toaster is there, push_down (p 0.35)."""
     done = 0
     script.rest()
     while done < executions:
@@ -156,15 +157,17 @@ def perform_random(script: Script, rng: np.random.Generator, executions: int) ->
         script.grasp(name, done)
         done += 1
         script.rest()
-        for k in range(int(rng.integers(1, 4))):
-            if k > 0 and rng.random() < 0.6:
-                toward = script.objects[name].pos[:2] + rng.normal(0, 1, 2)
-                script.tilt(name, toward, done)
+        dest = free_spot(rng, script.objects, script.objects[name].spec.radius, skip=name)
+        steps = ["move"] + ["tilt"] * int(rng.random() < 0.8) + ["move"] * int(rng.random() < 0.3)
+        for action in steps if dest is not None else []:
+            if action == "tilt":
+                script.tilt(name, script.objects[name].pos[:2] + rng.normal(0, 1, 2), done)
             else:
+                assert dest is not None
+                script.move(name, dest, done)
                 dest = free_spot(rng, script.objects, script.objects[name].spec.radius, skip=name)
                 if dest is None:
-                    continue
-                script.move(name, dest, done)
+                    dest = script.objects[name].pos[:2].copy()
             done += 1
             script.rest()
         script.put_down(name, 0.0, done)
