@@ -69,4 +69,13 @@ def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
     )
 
 
-__all__ = ["DEFAULT_ENDPOINT", "BusConfig", "add_bus_args", "bus_config_from_args"]
+__all__ = ["DEFAULT_ENDPOINT", "BusConfig", "add_bus_args", "bus_config_from_args", "free_port"]
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that is free now (for programs that start their own router)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])

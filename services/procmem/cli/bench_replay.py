@@ -152,17 +152,15 @@ def _latency(endpoint: str, width: int, height: int, n: int) -> dict[str, float]
 def run(args: argparse.Namespace) -> int:
     import json
     import os
-    import socket
     import subprocess
     import sys
     import tempfile
     from pathlib import Path
 
     from procmem.bus import Bus, BusConfig, wait_for
+    from procmem.busconfig import free_port
 
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     env = {**os.environ, "PROCMEM_LOG": "warning"}
     router = subprocess.Popen([sys.executable, "-m", "procmem", "run", "router", "-l", endpoint], env=env)
     sink = None

@@ -1,0 +1,242 @@
+"""``procmem bench pipeline``: the five processes against the same code in one process.
+
+Measured in one run, on a free loopback port, with the services of compose.yaml:
+
+* lockstep throughput, frames/s from frame in to observation out (``replay --lockstep``,
+  acknowledged by recognition), at 320x240 and 640x480, against the same frames through the same
+  Segmentation and Recognition objects in this process on one core (the baseline); the ratio
+  shows what the processes buy on two cores;
+* live mode: a capture process plays a 30 fps recording as a camera (``--qos live``); latency from
+  each frame's capture stamp to its Observation, and to an Execution from the stamp of its last
+  frame (that includes the voter's end-of-execution delay), p50/p99; frames lost on the way;
+* resident memory (VmRSS) of every service at the end of the live run (``--live-s``; 300 s by
+  default, the issue's "after a 5-minute run").
+
+Examples::
+
+    procmem bench pipeline --live-s 30
+    procmem bench pipeline --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+SIZES = ((320, 240), (640, 480))
+OUT_OF = ("segmentation", "recognition", "voting", "memory", "router")
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "pipeline",
+        help="end-to-end throughput, live latency and memory of the processes",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--compose", "-f", type=Path, default=Path("compose.yaml"), help="compose file")
+    p.add_argument("--window", type=int, default=8, help="lockstep window W (default 8)")
+    p.add_argument("--live-s", type=float, default=300.0, help="seconds of the live run (default 300)")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.set_defaults(func=run)
+
+
+def percentile(values: list[float], q: float) -> float:
+    """Nearest-rank percentile (``nan`` for no values)."""
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))] if ordered else float("nan")
+
+
+def render(folder: Path, width: int, height: int) -> Path:
+    """The same demonstration at this size, 30 fps."""
+    from procmem.cli.sim import write_simulation
+    from procmem.core.sim import SimConfig
+
+    path = folder / f"bench-{width}x{height}.mcap"
+    write_simulation(SimConfig(scenario="pour-bottle", seed=7, width=width, height=height, fps=30.0), path)
+    return path
+
+
+def in_process_fps(path: Path) -> float:
+    """Frames/s of segmentation + recognition, called directly in this process (one core)."""
+    from procmem import codec, keys
+    from procmem.perception_model import load_model
+    from procmem.recognition import Recognition
+    from procmem.recording.reader import open_recording
+    from procmem.segmentation import Segmentation
+
+    frames = [
+        codec.decode(m.payload, m.encoding)
+        for m in open_recording(path).messages()
+        if m.key.endswith("/frame")
+    ]
+    seg, rec = Segmentation(), Recognition(load_model())
+    began = time.perf_counter()
+    for frame in frames:
+        for _, hyps in seg.handle(keys.FRAME.suffix, frame):
+            rec.handle(keys.HYPOTHESES.suffix, hyps)
+    return len(frames) / (time.perf_counter() - began)
+
+
+@contextlib.contextmanager
+def _launched(compose: Path, folder: Path, qos: str) -> Iterator[tuple[Any, int]]:
+    """Router, memory, voting, recognition and segmentation from ``compose`` on a free port."""
+    import os
+
+    from procmem.busconfig import free_port
+    from procmem.launcher import Launcher
+
+    port = free_port()
+    env = {
+        **os.environ,
+        "PROCMEM_PORT": str(port),
+        "PROCMEM_DB": str(folder / f"memory-{port}.sqlite3"),
+        "PROCMEM_SOURCE": "none",
+        "PROCMEM_QOS": qos,
+        "PROCMEM_LOG": "warning",
+    }
+    with (
+        open(folder / f"services-{port}.log", "w") as log,
+        Launcher(compose, services=["segmentation"], env=env, output=log, timeout_s=120) as launcher,
+    ):
+        yield launcher, port
+
+
+def lockstep_fps(compose: Path, paths: list[Path], folder: Path, window: int) -> dict[str, float]:
+    """Frames/s through the processes for each recording, lockstep, acknowledged by recognition."""
+    from procmem.bus import Bus, BusConfig
+    from procmem.recording.replay import ReplayOptions, replay
+
+    out = {}
+    with (
+        _launched(compose, folder, "deterministic") as (_, port),
+        Bus(BusConfig(connect=(f"tcp/127.0.0.1:{port}",)), "bench") as bus,
+    ):
+        opts = ReplayOptions(rate=0.0, lockstep=True, window=window, keys=("frame",), ack_from="recognition")
+        for path in paths:
+            replay(bus, [path], opts)  # warm-up: caches, publishers, the model's first calls
+            stats = replay(bus, [path], opts)
+            out[path.stem] = stats.frames / stats.seconds
+    return out
+
+
+def live(compose: Path, path: Path, folder: Path, seconds: float) -> dict[str, Any]:
+    """A capture process plays ``path`` as a 30 fps camera in a loop; latencies, losses, RSS."""
+    import subprocess
+    import sys
+
+    from procmem import codec, keys
+    from procmem.bus import Bus, BusConfig, Inbox
+
+    obs_ms: list[float] = []
+    exe_ms: list[float] = []
+    seqs: list[int] = []
+    with _launched(compose, folder, "live") as (launcher, port):
+        endpoint = f"tcp/127.0.0.1:{port}"
+        bus = Bus(BusConfig(connect=(endpoint,)), "bench").__enter__()
+        inbox = Inbox()
+        bus.subscribe([keys.OBSERVATION.key("default"), keys.EXECUTION.key("default")], inbox)
+        capture = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "procmem",
+                "run",
+                "capture",
+                "--source",
+                f"mcap:{path}",
+                "--loop",
+                "--qos",
+                "live",
+                "-e",
+                endpoint,
+            ],
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            item = inbox.get(timeout=0.2)
+            if item is None:
+                continue
+            now = time.time_ns()
+            msg = codec.decode(item[1], item[2])
+            if item[0].endswith("/observation"):
+                obs_ms.append((now - msg.stamp_ns) / 1e6)
+                seqs.append(msg.seq)
+            else:
+                exe_ms.append((now - msg.last_stamp_ns) / 1e6)
+        rss = {name: _rss_mb(st.pid) for name, st in launcher.status().items() if st.pid}
+        rss["capture"] = _rss_mb(capture.pid)
+        capture.terminate()
+        _, err = capture.communicate(timeout=10)
+        bus.close()
+    restarts = [i for i in range(1, len(seqs)) if seqs[i] < seqs[i - 1]]
+    lost = sum(b - a - 1 for a, b in zip(seqs, seqs[1:], strict=False) if b > a)
+    stats_line = next((ln for ln in reversed(err.splitlines()) if "stopped after" in ln), "")
+    return {
+        "seconds": seconds,
+        "observations": len(obs_ms),
+        "executions": len(exe_ms),
+        "observation_ms": {"p50": percentile(obs_ms, 0.5), "p99": percentile(obs_ms, 0.99)},
+        "execution_ms": {"p50": percentile(exe_ms, 0.5), "p99": percentile(exe_ms, 0.99)},
+        "frames_lost_in_pipeline": lost,
+        "seq_restarts": len(restarts),
+        "capture": stats_line.split("capture: ")[-1],
+        "rss_mb": rss,
+    }
+
+
+def _rss_mb(pid: int | None) -> float:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return float("nan")
+
+
+def run(args: argparse.Namespace) -> int:
+    import tempfile
+
+    results: dict[str, Any] = {"window": args.window, "sizes": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        paths = [render(folder, w, h) for w, h in SIZES]
+        pipeline = lockstep_fps(args.compose, paths, folder, args.window)
+        for (w, h), path in zip(SIZES, paths, strict=True):
+            baseline = in_process_fps(path)
+            fps = pipeline[path.stem]
+            results["sizes"][f"{w}x{h}"] = {
+                "pipeline_fps": fps,
+                "in_process_fps": baseline,
+                "ratio": fps / baseline,
+            }
+        results["live"] = live(args.compose, paths[0], folder, args.live_s)
+    if args.json:
+        print(json.dumps(results, indent=2))
+        return 0
+    print(f"lockstep replay (W={args.window}), frame in -> observation out, vs the same code in one process")
+    print(f"{'size':<9} {'pipeline fps':>13} {'in-process fps':>15} {'ratio':>6}")
+    for size, fig in results["sizes"].items():
+        print(f"{size:<9} {fig['pipeline_fps']:>13.1f} {fig['in_process_fps']:>15.1f} {fig['ratio']:>6.2f}")
+    lv = results["live"]
+    print(
+        f"live 320x240 at 30 fps for {lv['seconds']:g} s: {lv['observations']} observations, "
+        f"{lv['executions']} executions, {lv['frames_lost_in_pipeline']} frames lost in the pipeline"
+    )
+    print(
+        f"  capture -> observation  p50 {lv['observation_ms']['p50']:.1f} ms  p99 {lv['observation_ms']['p99']:.1f} ms"
+    )
+    print(
+        f"  last frame -> execution p50 {lv['execution_ms']['p50']:.1f} ms  p99 {lv['execution_ms']['p99']:.1f} ms"
+    )
+    print(f"  capture: {lv['capture']}")
+    print("  resident memory (MB): " + ", ".join(f"{k} {v:.0f}" for k, v in lv["rss_mb"].items()))
+    return 0

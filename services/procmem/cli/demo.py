@@ -1,0 +1,77 @@
+"""``procmem demo``: learn the paper's four tasks from the bundled demonstrations, recognise them from cues.
+
+Starts the router and the five services from compose.yaml as local processes (no Docker), replays
+``recordings/train`` in lockstep so the memory learns, replays ``recordings/cue`` and prints the
+activation of every procedure against the number of cue executions (the paper's Figs 9-12) as a
+table and a PNG chart, with each recognised task's recalled sequence. Stops everything it started.
+
+Examples::
+
+    procmem demo
+    procmem demo --port 7450 --out /tmp/procmem-demo
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="learn the four tasks, then recognise them from partial cues",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--compose",
+        "-f",
+        type=Path,
+        default=Path("compose.yaml"),
+        help="compose file (default ./compose.yaml)",
+    )
+    p.add_argument("--recordings", type=Path, default=Path("recordings"), help="folder with train/ and cue/")
+    p.add_argument(
+        "--out", type=Path, default=Path("procmem-demo"), help="where the chart, memory and logs go"
+    )
+    p.add_argument("--port", type=int, default=7447, help="router port on 127.0.0.1 (default 7447)")
+    p.add_argument("--window", type=int, default=8, help="lockstep window W (frames in flight)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import cv2
+
+    from procmem.demo import DemoOptions, run_demo
+    from procmem.report import activation_chart, activation_table
+
+    began = time.monotonic()
+    opts = DemoOptions(
+        compose=args.compose, recordings=args.recordings, out=args.out, port=args.port, window=args.window
+    )
+
+    def progress(line: str) -> None:
+        print(f"[{time.monotonic() - began:5.1f} s] {line}", flush=True)
+
+    result = run_demo(opts, progress)
+    procedures = sorted(result.learned, key=lambda n: result.learned[n].procedure_id)
+    acts = result.activations()
+    print()
+    print("Activation T of every procedure after k cue executions (cf. the paper's Figs 9-12):")
+    print(activation_table(acts, procedures, result.recognised()))
+    chart = (opts.out / "activations.png").resolve()
+    cv2.imwrite(str(chart), activation_chart(acts, procedures))
+    print(f"\nchart: {chart}")
+    print("\nRecognised tasks and their recalled full sequences:")
+    for (task, k), rec in sorted(result.recognitions.items()):
+        steps = " -> ".join(f"{a} {o}" for o, a in rec.sequence)
+        print(f"  {task:<13} k={k}: {rec.name}: {steps}")
+    total = len(result.recognitions)
+    print(
+        f"\n{len(result.learned)} procedures learned; {result.correct}/{total} cues recognised as their task "
+        f"({time.monotonic() - began:.1f} s; every process stopped)"
+    )
+    return 0 if result.correct == total and total and len(result.learned) == 4 else 1
