@@ -3,7 +3,7 @@
 Examples::
 
     procmem run memory --db memory.sqlite3
-    procmem run memory --db memory.sqlite3 --mode ordered --namespace lab
+    procmem run memory --db memory.sqlite3 --recall ordered --namespace lab
 
 Inputs: ``execution/**`` (Executions and the DemoControl marks voting forwards, in order) and
 ``ack/voting``. Between ``start`` and ``end`` the executions are collected and learned as one
@@ -261,17 +261,14 @@ def main(argv: list[str] | None = None) -> int:
     from procmem.errors import ConfigError
     from procmem.store import MemoryStore
 
-    # The shared bus flag --mode (Zenoh session mode) is --zenoh-mode here: --mode is the recall mode.
-    parser = argparse.ArgumentParser(
-        prog="procmem run memory", description=__doc__.split("\n\n")[0], conflict_handler="resolve"
-    )
+    parser = argparse.ArgumentParser(prog="procmem run memory", description=__doc__.split("\n\n")[0])
     add_bus_args(parser)
-    parser.add_argument(
-        "--zenoh-mode", choices=("client", "peer", "router"), default="client", help="Zenoh session mode"
-    )
     parser.add_argument("--db", default="procmem-memory.sqlite3", help="SQLite memory database")
     parser.add_argument(
-        "--mode", dest="recall_mode", choices=("seed", "ordered"), default="seed", help="recall mode"
+        "--recall",
+        choices=("seed", "ordered"),
+        default="seed",
+        help="recall mode (default seed, the paper's)",
     )
     parser.add_argument("--top", type=int, default=TOP, help="candidates per recognition")
     parser.add_argument("--demo-limit", type=int, default=DEMO_LIMIT, help="executions per demonstration")
@@ -279,12 +276,11 @@ def main(argv: list[str] | None = None) -> int:
     for flag, value in (("--top", args.top), ("--demo-limit", args.demo_limit)):
         if value < 1:
             raise ConfigError(flag, value, "must be at least 1")
-    args.mode = args.zenoh_mode
     cfg = bus_config_from_args(args)
 
     def build() -> MemoryService:
         service = MemoryService(
-            MemoryStore(args.db), mode=args.recall_mode, demo_limit=args.demo_limit, top=args.top
+            MemoryStore(args.db), mode=args.recall, demo_limit=args.demo_limit, top=args.top
         )
         return service
 

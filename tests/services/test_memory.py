@@ -191,7 +191,19 @@ def procedures_or_none(bus: Bus) -> int | None:
     return None
 
 
-def collect(inbox: Inbox, bus: Bus, done: Any, timeout: float = 30) -> list[tuple[str, Any]]:
+class FilteredInbox:
+    """An inbox view that skips keys outside ``wanted`` (the test's own publications)."""
+
+    def __init__(self, inbox: Inbox, wanted: set[str]) -> None:
+        self.inbox, self.wanted = inbox, wanted
+
+    def get(self, timeout: float) -> tuple[str, bytes, str] | None:
+        while (item := self.inbox.get(timeout)) is not None and item[0] not in self.wanted:
+            pass
+        return item
+
+
+def collect(inbox: Any, bus: Bus, done: Any, timeout: float = 30) -> list[tuple[str, Any]]:
     got: list[tuple[str, Any]] = []
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and not done(got):
@@ -298,8 +310,11 @@ def test_voting_and_memory_processes_learn_and_recognise_with_chained_acks(route
         with Bus(bus_cfg, "test-chain") as bus:
             assert wait_for(lambda: {"memory", "voting"} <= bus.alive_services(0.5), 20)
             inbox = Inbox()
-            outs = (keys.TASK_RECOGNIZED.suffix, keys.PROCEDURE_LEARNED.suffix)
-            bus.subscribe([bus.key(s) for s in outs] + [keys.ack_key("test", "memory")], inbox)
+            # One subscription for the outputs and the ack, so they arrive in publication order
+            # (each subscription has its own callback thread); keep only what memory publishes.
+            outs = {keys.TASK_RECOGNIZED.suffix, keys.PROCEDURE_LEARNED.suffix, "ack/memory"}
+            bus.subscribe([bus.key("**")], inbox)
+            inbox = FilteredInbox(inbox, {bus.key(s) for s in outs})
             time.sleep(0.3)
             controls = 0
             for first, rest in streams:
