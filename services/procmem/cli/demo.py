@@ -74,4 +74,5 @@ def run(args: argparse.Namespace) -> int:
         f"\n{len(result.learned)} procedures learned; {result.correct}/{total} cues recognised as their task "
         f"({time.monotonic() - began:.1f} s; every process stopped)"
     )
-    return 0 if result.correct == total and total and len(result.learned) == 4 else 1
+    tasks = {task for task, _ in result.recognitions}
+    return 0 if total and result.correct == total and tasks <= set(result.learned) else 1
