@@ -66,3 +66,17 @@ def test_velocity_is_over_the_window_before_the_frame():
     tracker.features(frame(1, [0.01, 0.3, 1.0]), None)
     v = tracker.velocity(frame(2, [0.02, 0.3, 1.0]))
     assert v is not None and np.allclose(v, [0.1, 0.0, 0.0])
+
+
+def test_a_held_object_stays_the_target_when_another_comes_nearer():
+    tracker = ActionTracker()
+    held = hyp([100, 100, 20, 20], [0.02, 0.3, 1.0])
+    other = hyp([200, 100, 20, 20], [0.20, 0.3, 1.0])
+    first = frame(0, [0.0, 0.3, 1.0], [held, other])
+    assert tracker.choose_target(first) == 0
+    tracker.features(first, 0)
+    # the hand carries the held object 10 cm towards the other one, which is now nearest
+    carried = hyp([110, 100, 20, 20], [0.12, 0.3, 1.0])
+    second = frame(1, [0.10, 0.3, 1.0], [other, carried])
+    assert select_target(second.hand, second.objects, tracker.velocity(second)) == 0  # by look-ahead alone
+    assert tracker.choose_target(second) == 1

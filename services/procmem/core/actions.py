@@ -27,6 +27,10 @@ WINDOW = 5
 DEFAULT_DT = 1.0 / 30.0
 LOOKAHEAD = 0.3
 """Seconds ahead at which the hand's position picks the object it reaches for."""
+HOLD_DISTANCE = 0.10
+"""Hand-object centroid distance (m) within which the object counts as held or touched."""
+FOLLOW_DISTANCE = 0.05
+"""How far (m) a held object's centroid may be from where it was, or was carried to, a frame later."""
 
 BUMPS: tuple[tuple[int, np.ndarray], ...] = (
     (2, np.arange(0.0, 0.61, 0.1)),  # windowed hand speed, m/s
@@ -117,6 +121,29 @@ class ActionTracker:
         span = (hyps.stamp_ns - first.stamp_ns) * 1e-9
         span = span if span > 0 else DEFAULT_DT * len(self._past)
         return (np.asarray(hand.centroid, np.float64) - first.hand) / span
+
+    def choose_target(self, hyps: messages.Hypotheses) -> int | None:
+        """The acted-on object: the one held in the previous frame if it is still there (it moved
+        with the hand, or stayed put), else ``select_target`` with the hand's velocity.
+
+        Holding on to a held object keeps the target through a put-down next to (or a tilt over)
+        another object that comes nearer to the hand.
+        """
+        hand = hyps.hand
+        if hand is None or not hyps.objects:
+            return None
+        prev = self._past[-1] if self._past and hyps.seq > self._last_seq else None
+        if prev is not None and prev.target is not None and prev.distance <= HOLD_DISTANCE:
+            moved = np.asarray(hand.centroid) - prev.hand
+            centres = np.array([o.centroid for o in hyps.objects], np.float64)
+            gap = np.minimum(
+                np.linalg.norm(centres - prev.target, axis=1),
+                np.linalg.norm(centres - prev.target - moved, axis=1),
+            )
+            k = int(np.argmin(gap))
+            if gap[k] <= FOLLOW_DISTANCE:
+                return k
+        return select_target(hand, hyps.objects, self.velocity(hyps))
 
     def features(self, hyps: messages.Hypotheses, target: int | None) -> np.ndarray | None:
         """EXTRA floats for the hand in ``hyps`` (None without a hand); advances the history."""

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from procmem import messages
-from procmem.core.actions import EXTRA, FEATURE_VERSION, ActionTracker, select_target
+from procmem.core.actions import EXTRA, FEATURE_VERSION, ActionTracker
 from procmem.core.classifiers import LinearOvR
 from procmem.core.descriptors import DIM, PATCH, sift_at_centre
 
@@ -124,7 +124,7 @@ def frame_features(
         else np.zeros((0, len(model_objects.classes_)))
     )
     labels = [str(model_objects.classes_[k]) for k in np.argmax(scores, axis=1)] if len(obj_desc) else []
-    target = select_target(hand, hyps.objects, tracker.velocity(hyps)) if hand is not None else None
+    target = tracker.choose_target(hyps)
     kin = tracker.features(hyps, target)
     action = None
     if hand is not None and kin is not None:
