@@ -49,6 +49,8 @@ class DemoResult:
 
     learned: dict[str, ProcedureLearned] = field(default_factory=dict)
     recognitions: dict[tuple[str, int], TaskRecognition] = field(default_factory=dict)
+    cues: list[tuple[str, int]] = field(default_factory=list)
+    """Every cue replayed (a cue that produced no execution has no recognition)."""
 
     def activations(self) -> Activations:
         acts: Activations = {}
@@ -102,7 +104,7 @@ def run_demo(opts: DemoOptions, progress: Callable[[str], None]) -> DemoResult:
     opts.out.mkdir(parents=True, exist_ok=True)
     for stale in opts.out.glob("memory.sqlite3*"):
         stale.unlink()
-    result = DemoResult()
+    result = DemoResult(cues=[(task, k) for task, k, _ in cues])
     progress(
         f"starting the router and the five services from {opts.compose} (logs: {opts.out / 'services.log'})"
     )

@@ -69,10 +69,10 @@ def run(args: argparse.Namespace) -> int:
     for (task, k), rec in sorted(result.recognitions.items()):
         steps = " -> ".join(f"{a} {o}" for o, a in rec.sequence)
         print(f"  {task:<13} k={k}: {rec.name}: {steps}")
-    total = len(result.recognitions)
+    total = len(result.cues)
     print(
         f"\n{len(result.learned)} procedures learned; {result.correct}/{total} cues recognised as their task "
         f"({time.monotonic() - began:.1f} s; every process stopped)"
     )
-    tasks = {task for task, _ in result.recognitions}
+    tasks = {task for task, _ in result.cues}
     return 0 if total and result.correct == total and tasks <= set(result.learned) else 1
