@@ -23,8 +23,10 @@ from procmem.core.recognizer import OBJECT_DIM, PerceptionModel, frame_features,
 from procmem.core.segment import SegmentParams, segment_frame
 from procmem.perception_data import labelled_frames
 
+OBJECT_C = 0.1
+"""Object SVM regularisation: held-out object accuracy 0.92 (0.91 at C = 1, 0.87 at C = 10)."""
 ACTION_C = 0.1
-"""Regularisation that measured best on held-out seeds (0.78 vs 0.75 at C = 0.03)."""
+"""Action SVM regularisation: within 0.03 of the best of 0.03, 0.1 and 0.3 on every set measured."""
 Segmented = list[tuple[messages.Hypotheses, messages.GroundTruth]]
 
 
@@ -78,7 +80,7 @@ def _counts(y: np.ndarray) -> dict[str, int]:
 
 
 def train(
-    streams: list[Segmented], *, object_c: float = 1.0, action_c: float = ACTION_C
+    streams: list[Segmented], *, object_c: float = OBJECT_C, action_c: float = ACTION_C
 ) -> tuple[PerceptionModel, TrainReport]:
     """Both classifiers from segmented recordings."""
     X, y = object_samples(streams)

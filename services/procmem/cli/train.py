@@ -27,7 +27,7 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--recordings", required=True, metavar="GLOB", help="sim recordings (quote the glob)")
     p.add_argument("--out", required=True, metavar="NPZ", help="model file to write")
-    p.add_argument("--object-c", type=float, default=1.0, help="SVM C of the object classifier (default 1)")
+    p.add_argument("--object-c", type=float, default=0.1, help="SVM C of the object classifier (default 0.1)")
     p.add_argument("--action-c", type=float, default=0.1, help="SVM C of the action classifier (default 0.1)")
     p.add_argument("--json", action="store_true", help="print the sample counts as JSON")
     p.set_defaults(func=run)
