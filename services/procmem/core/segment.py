@@ -179,19 +179,22 @@ def _nested_groups(
         return float(h[window][labels[window] == k].max())
 
     groups: list[list[int]] = []
-    tops: list[float] = []
+    tops: dict[int, float] = {}  # computed only for components that need comparing
     for k in order:
         x, y, w, hh = stats[k, :4]
-        for g, g_top in zip(groups, tops, strict=True):
+        for g in groups:
             gx, gy, gw, gh = stats[g[0], :4]
             iw = min(x + w, gx + gw) - max(x, gx)
             ih = min(y + hh, gy + gh) - max(y, gy)
-            if iw > 0 and ih > 0 and iw * ih >= inside * w * hh and top(k) < g_top:
-                g.append(k)
-                break
+            if iw > 0 and ih > 0 and iw * ih >= inside * w * hh:
+                for c in (k, g[0]):
+                    if c not in tops:
+                        tops[c] = top(c)
+                if tops[k] < tops[g[0]]:
+                    g.append(k)
+                    break
         else:
             groups.append([k])
-            tops.append(top(k))
     return groups
 
 
