@@ -151,7 +151,7 @@ def _cue_of_length(msg: Any, k: int) -> bool:
     return isinstance(msg, TaskRecognition) and len(msg.cue) >= k
 
 
-def _collect(inbox: Inbox, last: Callable[[Any], bool], timeout_s: float = 10.0) -> list[Any]:
+def _collect(inbox: Inbox, last: Callable[[Any], bool], timeout_s: float = 2.0) -> list[Any]:
     """The messages in ``inbox`` up to the one for which ``last`` holds (or all, after the timeout).
 
     Lockstep replay returns once the memory acknowledged everything, but its outputs travel on
