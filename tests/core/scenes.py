@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from procmem.core.plane import Intrinsics
+from procmem.frames import make_frame
+from procmem.messages import Frame
 
 QVGA = Intrinsics(fx=285.17, fy=285.17, cx=159.5, cy=119.5)
 SKIN_BGR = (120, 150, 210)
@@ -47,3 +49,18 @@ def table_scene(seed: int = 0) -> tuple[np.ndarray, np.ndarray, dict[str, list[i
         if name != "hand":  # texture, so patches are not flat
             bgr[y : y + h : 6, x : x + w] = 20
     return bgr, depth, boxes
+
+
+def qvga_frame(seq: int, bgr: np.ndarray, depth_mm: np.ndarray, stamp_ns: int = 1) -> Frame:
+    """A bgr8 Frame with the QVGA intrinsics and depth in millimetres."""
+    return make_frame(
+        seq=seq,
+        stamp_ns=stamp_ns,
+        bgr=bgr,
+        depth=depth_mm.astype(np.uint16),
+        depth_scale=1000.0,
+        fx=QVGA.fx,
+        fy=QVGA.fy,
+        cx=QVGA.cx,
+        cy=QVGA.cy,
+    )

@@ -3,8 +3,7 @@ import dataclasses
 import numpy as np
 
 from procmem.core.segment import SegmentParams, segment, segment_frame
-from procmem.frames import make_frame
-from tests.core.scenes import QVGA, table_scene
+from tests.core.scenes import QVGA, qvga_frame, table_scene
 from tests.validate import validate_message
 
 
@@ -33,43 +32,13 @@ def test_objects_and_hand_of_a_known_scene_with_holes():
 
 def test_bad_frames_get_a_status_not_an_exception():
     bgr, depth, _ = table_scene()
-    blank = make_frame(
-        seq=0,
-        stamp_ns=1,
-        bgr=bgr,
-        depth=np.zeros(depth.shape, np.uint16),
-        depth_scale=1000.0,
-        fx=QVGA.fx,
-        fy=QVGA.fy,
-        cx=QVGA.cx,
-        cy=QVGA.cy,
-    )
+    blank = qvga_frame(0, bgr, np.zeros(depth.shape))
     msg, _ = segment_frame(blank)
     assert msg.status == "no_depth" and msg.objects == [] and msg.hand is None
     rng = np.random.default_rng(0)
-    noise = make_frame(
-        seq=1,
-        stamp_ns=1,
-        bgr=bgr,
-        depth=rng.integers(300, 3000, depth.shape).astype(np.uint16),
-        depth_scale=1000.0,
-        fx=QVGA.fx,
-        fy=QVGA.fy,
-        cx=QVGA.cx,
-        cy=QVGA.cy,
-    )
+    noise = qvga_frame(1, bgr, rng.integers(300, 3000, depth.shape))
     assert segment_frame(noise, SegmentParams(plane_threshold=0.002))[0].status == "no_plane"
-    good = make_frame(
-        seq=2,
-        stamp_ns=1,
-        bgr=bgr,
-        depth=(depth * 1000).astype(np.uint16),
-        depth_scale=1000.0,
-        fx=QVGA.fx,
-        fy=QVGA.fy,
-        cx=QVGA.cx,
-        cy=QVGA.cy,
-    )
+    good = qvga_frame(2, bgr, depth * 1000)
     short = dataclasses.replace(good, depth=good.depth[:-2])
     assert segment_frame(short)[0].status == "size_mismatch"
     msg, _ = segment_frame(good)
@@ -80,15 +49,6 @@ def test_bad_frames_get_a_status_not_an_exception():
 
 def test_rgb_and_bgr_frames_agree_and_output_is_deterministic():
     bgr, depth, _ = table_scene()
-    kw = dict(
-        depth=(depth * 1000).astype(np.uint16),
-        depth_scale=1000.0,
-        fx=QVGA.fx,
-        fy=QVGA.fy,
-        cx=QVGA.cx,
-        cy=QVGA.cy,
-    )
-    a = segment_frame(make_frame(seq=0, stamp_ns=1, bgr=bgr, **kw))[0]
-    rgb = make_frame(seq=0, stamp_ns=1, bgr=bgr[..., ::-1], **kw)
-    rgb = dataclasses.replace(rgb, color_encoding="rgb8")
-    assert segment_frame(rgb)[0] == a == segment_frame(make_frame(seq=0, stamp_ns=1, bgr=bgr, **kw))[0]
+    a = segment_frame(qvga_frame(0, bgr, depth * 1000))[0]
+    rgb = dataclasses.replace(qvga_frame(0, bgr[..., ::-1], depth * 1000), color_encoding="rgb8")
+    assert segment_frame(rgb)[0] == a == segment_frame(qvga_frame(0, bgr, depth * 1000))[0]

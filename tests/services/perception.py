@@ -14,26 +14,16 @@ from procmem import codec, keys, messages
 from procmem.bus import Bus, BusConfig, wait_for
 from procmem.core.classifiers import LinearOvR
 from procmem.core.recognizer import PerceptionModel, action_dim, object_features
-from procmem.frames import make_frame
 from tests.conftest import procmem_cmd
-from tests.core.scenes import QVGA, table_scene
+from tests.core.scenes import qvga_frame, table_scene
 from tests.validate import validate_payload
 
 
 def scene_frame(seq: int, shift: int = 0, seed: int = 0) -> messages.Frame:
     """The known table scene with the whole depth image and colour rolled ``shift`` px right."""
     bgr, depth, _ = table_scene(seed)
-    return make_frame(
-        seq=seq,
-        stamp_ns=1_000_000_000 + seq * 33_333_333,
-        bgr=np.roll(bgr, shift, axis=1),
-        depth=np.roll((depth * 1000).astype(np.uint16), shift, axis=1),
-        depth_scale=1000.0,
-        fx=QVGA.fx,
-        fy=QVGA.fy,
-        cx=QVGA.cx,
-        cy=QVGA.cy,
-    )
+    stamp = 1_000_000_000 + seq * 33_333_333
+    return qvga_frame(seq, np.roll(bgr, shift, axis=1), np.roll(depth * 1000, shift, axis=1), stamp)
 
 
 def blank_frame(seq: int) -> messages.Frame:
@@ -110,3 +100,15 @@ def run_over_bus(
         proc.terminate()
         _, err = proc.communicate(timeout=15)
     return got, acks, err, proc.returncode
+
+
+def assert_start_up_error(service: str, flag: str, missing: str) -> None:
+    """``procmem run SERVICE FLAG MISSING`` exits 1 with one error line, before any bus traffic."""
+    done = subprocess.run(
+        procmem_cmd("run", service, flag, missing, "-e", "tcp/127.0.0.1:1"),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 1
+    assert done.stderr.strip().splitlines()[-1] == f"procmem: error: model file {missing} does not exist"

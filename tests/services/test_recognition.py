@@ -1,5 +1,3 @@
-import subprocess
-
 import numpy as np
 import pytest
 
@@ -8,8 +6,13 @@ from procmem.errors import ModelError
 from procmem.perception_model import load_model, save_model
 from procmem.recognition import Recognition
 from procmem.segmentation import Segmentation
-from tests.conftest import procmem_cmd
-from tests.services.perception import blank_frame, run_over_bus, scene_frame, tiny_model
+from tests.services.perception import (
+    assert_start_up_error,
+    blank_frame,
+    run_over_bus,
+    scene_frame,
+    tiny_model,
+)
 from tests.validate import validate_message
 
 
@@ -78,12 +81,4 @@ def test_the_recognition_process_over_the_bus(router, bus_cfg, tmp_path):
 
 
 def test_missing_model_fails_before_going_alive(tmp_path):
-    missing = tmp_path / "none.npz"
-    done = subprocess.run(
-        procmem_cmd("run", "recognition", "--model", str(missing), "-e", "tcp/127.0.0.1:1"),
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert done.returncode == 1
-    assert done.stderr.strip().splitlines()[-1] == f"procmem: error: model file {missing} does not exist"
+    assert_start_up_error("recognition", "--model", str(tmp_path / "none.npz"))

@@ -1,9 +1,6 @@
-import subprocess
-
 from procmem import keys, messages
 from procmem.segmentation import Segmentation
-from tests.conftest import procmem_cmd
-from tests.services.perception import blank_frame, run_over_bus, scene_frame
+from tests.services.perception import assert_start_up_error, blank_frame, run_over_bus, scene_frame
 from tests.validate import validate_message
 
 
@@ -37,12 +34,4 @@ def test_the_segmentation_process_over_the_bus(router, bus_cfg):
 
 
 def test_bad_skin_model_is_a_start_up_error(tmp_path):
-    missing = tmp_path / "none.npz"
-    done = subprocess.run(
-        procmem_cmd("run", "segmentation", "--skin-model", str(missing), "-e", "tcp/127.0.0.1:1"),
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert done.returncode == 1
-    assert done.stderr.strip().splitlines()[-1] == f"procmem: error: model file {missing} does not exist"
+    assert_start_up_error("segmentation", "--skin-model", str(tmp_path / "none.npz"))
