@@ -193,13 +193,17 @@ class Bus:
         self.put(key, payload, encoding)
 
     def subscribe(self, key_exprs: list[str], inbox: Inbox) -> None:
-        """Subscribe to absolute key expressions, all feeding one inbox in arrival order."""
+        """Subscribe to absolute key expressions, all feeding one inbox in publication order."""
 
         def listener(sample: zenoh.Sample) -> None:
             inbox.put(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
 
+        # Run the listener on Zenoh's own receive thread (indirect=False): with the default, each
+        # subscription gets its own Python thread and samples of different keys reach the inbox out
+        # of publication order. The listener only appends under a lock, so it never blocks Zenoh.
+        handler = zenoh.handlers.Callback(listener, indirect=False)
         for expr in key_exprs:
-            self._declared.append(self._session().declare_subscriber(expr, listener))
+            self._declared.append(self._session().declare_subscriber(expr, handler))
 
     def serve_progress(self, key: str, progress: Progress) -> None:
         """Answer gets on ``key`` with the last Ack (or a ReplyError before the first one)."""
