@@ -1,0 +1,61 @@
+"""A whole pipeline (router + the five services from compose.yaml) for the end-to-end tests."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from procmem.bus import BusConfig
+from tests.conftest import ROOT, free_port
+
+
+@dataclass
+class Pipeline:
+    """A running pipeline: connect with ``cfg``; ``log`` holds the services' prefixed output."""
+
+    cfg: BusConfig
+    port: int
+    log: io.StringIO
+
+
+@contextlib.contextmanager
+def launched(folder: Path) -> Iterator[Pipeline]:
+    """Start a fresh pipeline (empty memory in ``folder``) on a free port; stop it on exit."""
+    from procmem.launcher import Launcher
+
+    port = free_port()
+    folder.mkdir(parents=True, exist_ok=True)
+    db = folder / "memory.sqlite3"
+    env = {
+        **os.environ,
+        "PROCMEM_PORT": str(port),
+        "PROCMEM_DB": str(db),
+        "PROCMEM_SOURCE": "none",
+        "PROCMEM_QOS": "deterministic",
+        "PROCMEM_LOG": "warning",
+    }
+    log = io.StringIO()
+    with Launcher(ROOT / "compose.yaml", env=env, output=log, timeout_s=120):
+        yield Pipeline(BusConfig(connect=(f"tcp/127.0.0.1:{port}",)), port, log)
+
+
+@pytest.fixture(scope="module")
+def pipeline(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Pipeline]:
+    """One pipeline shared by a test module (its memory accumulates across the module's tests)."""
+    with launched(tmp_path_factory.mktemp("memory")) as p:
+        yield p
+
+
+RECORDINGS = ROOT / "recordings"
+
+
+def recording(name: str) -> Path:
+    path = RECORDINGS / name
+    assert path.exists(), path
+    return path
