@@ -45,6 +45,8 @@ __all__ = [
 ]
 
 LIVE_RING = 2
+LINGER_S = 0.2
+"""How long a closing bus that published waits for its transmit queue to drain."""
 """Frames a live-mode subscriber keeps: the newest wins."""
 
 
@@ -142,7 +144,14 @@ class Bus:
         self.close()
 
     def close(self) -> None:
-        """Undeclare everything in reverse order, then close the session."""
+        """Undeclare everything in reverse order, then close the session.
+
+        Zenoh has no flush and closing drops what is still queued for sending, so a bus that
+        published lingers ``LINGER_S`` first (a 1.5 MB frame put just before close was otherwise
+        lost in about 1 run of 4).
+        """
+        if self._publishers:
+            time.sleep(LINGER_S)
         for entity in reversed(self._declared):
             with contextlib.suppress(zenoh.ZError):  # already gone with a dead link
                 entity.undeclare()

@@ -40,9 +40,6 @@ log = logging.getLogger(__name__)
 REPORT_S = 5.0
 """Seconds between progress log lines."""
 
-LINGER_S = 0.2
-"""Wait before closing the session: Zenoh has no flush, and closing at once can lose the last
-(fragmented) frames still in the transmit queue (seen: 1 in 4 runs lose a 1.2 MB frame)."""
 
 Publish = Callable[[keys.Topic, Any], None]
 
@@ -200,7 +197,6 @@ def run(
         stats = stream(source, b.publish, stop, report_s, loop=loop)
         if getattr(source, "standby", False):
             stop.wait()
-        time.sleep(LINGER_S)
     log.info("capture: stopped after %s", stats.line())
     return stats
 
