@@ -20,7 +20,7 @@ from procmem.core.recognizer import PerceptionModel, Recognizer
 from procmem.service import Output, Service
 
 
-class Recognition(Service):
+class RecognitionService(Service):
     name = "recognition"
     inputs = (keys.HYPOTHESES.suffix,)
     outputs = (keys.OBSERVATION,)
@@ -49,9 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     cfg = bus.bus_config_from_args(args)
 
-    def build() -> Recognition:
+    def build() -> RecognitionService:
         from procmem.perception_model import DEFAULT_MODEL, load_model
 
-        return Recognition(load_model(args.model or DEFAULT_MODEL))
+        return RecognitionService(load_model(args.model or DEFAULT_MODEL))
 
     return bus.run_service(build, cfg)

@@ -21,7 +21,7 @@ from procmem.core.skin import SkinHistogram
 from procmem.service import Output, Service
 
 
-class Segmentation(Service):
+class SegmentationService(Service):
     name = "segmentation"
     inputs = (keys.FRAME.suffix,)
     outputs = (keys.HYPOTHESES,)
@@ -57,12 +57,12 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     cfg = bus.bus_config_from_args(args)
 
-    def build() -> Segmentation:
+    def build() -> SegmentationService:
         from procmem.perception_model import DEFAULT_SKIN, load_skin
 
         skin = None
         if args.skin_model or args.skin == "histogram":
             skin = load_skin(args.skin_model or DEFAULT_SKIN)
-        return Segmentation(skin=skin)
+        return SegmentationService(skin=skin)
 
     return bus.run_service(build, cfg)

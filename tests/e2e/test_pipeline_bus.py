@@ -11,10 +11,10 @@ from procmem.bus import Bus, Inbox
 from procmem.memory import MemoryService
 from procmem.perception_model import load_model
 from procmem.pipeline import InProcessPipeline
-from procmem.recognition import Recognition
+from procmem.recognition import RecognitionService
 from procmem.recording.reader import open_recording
 from procmem.recording.replay import ReplayOptions, replay
-from procmem.segmentation import Segmentation
+from procmem.segmentation import SegmentationService
 from procmem.store import MemoryStore
 from procmem.voting import VotingService
 from tests.e2e.conftest import Pipeline, launched, recording
@@ -42,8 +42,8 @@ def in_process_outputs(files: list[str]) -> dict[str, list[Any]]:
     out: dict[str, list[Any]] = {k: [] for k in OUTPUTS}
     with tempfile.TemporaryDirectory() as tmp:
         services = [
-            Segmentation(),
-            Recognition(load_model()),
+            SegmentationService(),
+            RecognitionService(load_model()),
             VotingService(),
             MemoryService(MemoryStore(Path(tmp) / "m.sqlite3")),
         ]

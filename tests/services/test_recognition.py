@@ -4,8 +4,8 @@ import pytest
 from procmem import keys
 from procmem.errors import ModelError
 from procmem.perception_model import load_model, save_model
-from procmem.recognition import Recognition
-from procmem.segmentation import Segmentation
+from procmem.recognition import RecognitionService
+from procmem.segmentation import SegmentationService
 from tests.services.perception import (
     assert_start_up_error,
     blank_frame,
@@ -17,13 +17,13 @@ from tests.validate import validate_message
 
 
 def _hypotheses(n=4):
-    seg = Segmentation()
+    seg = SegmentationService()
     frames = [scene_frame(i, shift=2 * i) for i in range(n)]
     return [seg.handle("frame", f)[0][1] for f in frames] + [seg.handle("frame", blank_frame(n))[0][1]]
 
 
 def test_handle_labels_the_known_objects_and_keeps_per_stream_state():
-    service = Recognition(tiny_model())
+    service = RecognitionService(tiny_model())
     hyps = _hypotheses()
     obs = [service.handle("hypotheses", h)[0][1] for h in hyps]
     for o in obs:
@@ -36,7 +36,7 @@ def test_handle_labels_the_known_objects_and_keeps_per_stream_state():
     again = [service.handle("hypotheses", h)[0][1] for h in hyps]
     assert again == obs
     assert service.handle("frame", scene_frame(0)) == []
-    assert keys.OBSERVATION in Recognition.outputs
+    assert keys.OBSERVATION in RecognitionService.outputs
 
 
 def test_model_round_trip_and_clear_errors(tmp_path):
@@ -65,7 +65,7 @@ def test_the_recognition_process_over_the_bus(router, bus_cfg, tmp_path):
     path = tmp_path / "m.npz"
     save_model(tiny_model(), path)
     hyps = _hypotheses()
-    service = Recognition(load_model(path))
+    service = RecognitionService(load_model(path))
     expected = [service.handle("hypotheses", h)[0][1] for h in hyps]
     got, acks, err, code = run_over_bus(
         bus_cfg,

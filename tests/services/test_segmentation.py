@@ -1,11 +1,11 @@
 from procmem import keys, messages
-from procmem.segmentation import Segmentation
+from procmem.segmentation import SegmentationService
 from tests.services.perception import assert_start_up_error, blank_frame, run_over_bus, scene_frame
 from tests.validate import validate_message
 
 
 def test_handle_gives_one_valid_hypotheses_per_frame_with_status():
-    service = Segmentation()
+    service = SegmentationService()
     out = service.handle("frame", scene_frame(0))
     assert [t for t, _ in out] == [keys.HYPOTHESES]
     hyps = out[0][1]
@@ -22,7 +22,7 @@ def test_handle_gives_one_valid_hypotheses_per_frame_with_status():
 
 def test_the_segmentation_process_over_the_bus(router, bus_cfg):
     frames = [scene_frame(0), scene_frame(1, shift=3), blank_frame(2), scene_frame(3, shift=-4)]
-    expected = [Segmentation().handle("frame", f)[0][1] for f in frames]
+    expected = [SegmentationService().handle("frame", f)[0][1] for f in frames]
     got, acks, err, code = run_over_bus(
         bus_cfg, router.endpoint, "segmentation", [], [("frame", f) for f in frames], "hypotheses"
     )

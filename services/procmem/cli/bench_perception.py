@@ -45,8 +45,8 @@ def run(args: argparse.Namespace) -> int:
 
     from procmem.core.sim import SimConfig, Simulation
     from procmem.perception_model import DEFAULT_MODEL, load_model
-    from procmem.recognition import Recognition
-    from procmem.segmentation import Segmentation
+    from procmem.recognition import RecognitionService
+    from procmem.segmentation import SegmentationService
 
     cv2.setNumThreads(1)
     model = load_model(args.model or DEFAULT_MODEL)
@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         w, h = (int(v) for v in size.split("x"))
         sim = Simulation(SimConfig(args.scenario, args.seed, w, h, fps=15.0, distractors=2))
         frames = [sim.frame(i % len(sim))[0] for i in range(min(args.frames, len(sim)))]
-        seg, rec = Segmentation(), Recognition(model)
+        seg, rec = SegmentationService(), RecognitionService(model)
         times: dict[str, list[float]] = {"segmentation": [], "recognition": []}
         cpu: dict[str, list[float]] = {k: [] for k in times}
         for r in range(args.rounds + 1):

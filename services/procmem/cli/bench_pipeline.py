@@ -4,7 +4,7 @@ Measured in one run, on a free loopback port, with the services of compose.yaml:
 
 * lockstep throughput, frames/s from frame in to observation out (``replay --lockstep``,
   acknowledged by recognition), at 320x240 and 640x480, against the same frames through the same
-  Segmentation and Recognition objects in this process on one core (the baseline); the ratio
+  SegmentationService and RecognitionService objects in this process on one core (the baseline); the ratio
   shows what the processes buy on two cores;
 * live mode: a capture process plays a 30 fps recording as a camera (``--qos live``); latency from
   each frame's capture stamp to its Observation, and to an Execution from the stamp of its last
@@ -66,16 +66,16 @@ def in_process_fps(path: Path) -> float:
     """Frames/s of segmentation + recognition, called directly in this process (one core)."""
     from procmem import codec, keys
     from procmem.perception_model import load_model
-    from procmem.recognition import Recognition
+    from procmem.recognition import RecognitionService
     from procmem.recording.reader import open_recording
-    from procmem.segmentation import Segmentation
+    from procmem.segmentation import SegmentationService
 
     frames = [
         codec.decode(m.payload, m.encoding)
         for m in open_recording(path).messages()
         if m.key.endswith("/frame")
     ]
-    seg, rec = Segmentation(), Recognition(load_model())
+    seg, rec = SegmentationService(), RecognitionService(load_model())
     began = time.perf_counter()
     for frame in frames:
         for _, hyps in seg.handle(keys.FRAME.suffix, frame):

@@ -112,12 +112,12 @@ def _perception(model_path: str | None) -> Any:
 
     try:
         from procmem.perception_model import DEFAULT_MODEL, load_model
-        from procmem.recognition import Recognition
-        from procmem.segmentation import Segmentation
+        from procmem.recognition import RecognitionService
+        from procmem.segmentation import SegmentationService
     except ImportError as exc:
         raise ProcmemError(f"--source perception needs the perception services: {exc}") from None
     model = load_model(model_path or DEFAULT_MODEL)
-    return lambda: [Segmentation(), Recognition(model)]
+    return lambda: [SegmentationService(), RecognitionService(model)]
 
 
 def _evaluate(path: Path, args: argparse.Namespace, params: dict[str, int], build: Any) -> dict[str, Any]:
