@@ -6,9 +6,10 @@ does not depend on how well perception does on a particular recording.
 
 from __future__ import annotations
 
-import select
+import queue
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -65,17 +66,22 @@ def teach_and_cue(bus: Bus) -> None:
 
 
 def read_lines(proc: subprocess.Popen[str], n: int, timeout_s: float) -> list[str]:
-    """Up to ``n`` lines of ``proc``'s stdout, giving up after ``timeout_s`` (never hangs)."""
+    """Up to ``n`` lines of ``proc``'s stdout, giving up after ``timeout_s`` (never hangs).
+
+    A reader thread, not select(): select cannot see lines already in the pipe's read buffer.
+    """
     assert proc.stdout is not None
-    lines: list[str] = []
+    stdout = proc.stdout
+    lines: queue.Queue[str] = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(line) for line in stdout], daemon=True).start()
+    out: list[str] = []
     deadline = time.monotonic() + timeout_s
-    while len(lines) < n and (left := deadline - time.monotonic()) > 0:
-        if select.select([proc.stdout], [], [], left)[0]:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            lines.append(line)
-    return lines
+    while len(out) < n and (left := deadline - time.monotonic()) > 0:
+        try:
+            out.append(lines.get(timeout=left))
+        except queue.Empty:
+            break
+    return out
 
 
 def test_subscriber_and_queryable_examples(pipeline: Pipeline, tmp_path: Path) -> None:
