@@ -24,7 +24,7 @@ TEXT_CHARS = 60
 
 
 def register(sub: Any) -> None:
-    from procmem.bus import add_bus_args
+    from procmem.busconfig import add_bus_args
 
     p = sub.add_parser(
         "watch",
