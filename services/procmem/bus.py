@@ -113,9 +113,8 @@ class Inbox:
         with self._cond:
             if key in self.ring_keys:
                 same = [i for i, item in enumerate(self._items) if item[0] == key]
-                while len(same) >= self.ring:
-                    del self._items[same.pop(0)]
-                    same = [i - 1 for i in same]
+                for i in reversed(same[: max(0, len(same) - self.ring + 1)]):  # oldest go
+                    del self._items[i]
                     self.dropped += 1
             self._items.append((key, payload, encoding))
             self._cond.notify()
