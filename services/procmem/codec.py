@@ -91,11 +91,6 @@ def decode(payload: bytes, encoding: str | None = None, expected: type[Any] | No
     return _checker(cls)(body, name)
 
 
-def from_dict(cls: type[Any], body: dict[str, Any]) -> Any:
-    """Validate a plain map (as ``to_dict`` gives) into a message of ``cls``."""
-    return _checker(cls)(dict(body), cls.__name__)
-
-
 _CHECKERS: dict[type[Any], Check] = {}
 
 
