@@ -83,15 +83,20 @@ def find_recordings(folder: Path) -> tuple[list[Path], list[tuple[str, int, Path
     return train, cues
 
 
-def launch_env(opts: DemoOptions) -> dict[str, str]:
-    """Environment for compose interpolation and the services: fresh DB, no camera, lossless QoS."""
+def pipeline_env(
+    port: int, db: Path, *, qos: str = "deterministic", namespace: str = keys.DEFAULT_NAMESPACE
+) -> dict[str, str]:
+    """Environment for compose.yaml when a program replays into the pipeline itself.
+
+    The router on ``port``, the memory in ``db``, no camera (replay plays its part), quiet logs.
+    """
     return {
         **os.environ,
-        "PROCMEM_PORT": str(opts.port),
-        "PROCMEM_NAMESPACE": opts.namespace,
-        "PROCMEM_DB": str((opts.out / "memory.sqlite3").resolve()),
+        "PROCMEM_PORT": str(port),
+        "PROCMEM_NAMESPACE": namespace,
+        "PROCMEM_DB": str(db.resolve()),
         "PROCMEM_SOURCE": "none",
-        "PROCMEM_QOS": "deterministic",
+        "PROCMEM_QOS": qos,
         "PROCMEM_LOG": "warning",
     }
 
@@ -110,7 +115,12 @@ def run_demo(opts: DemoOptions, progress: Callable[[str], None]) -> DemoResult:
     )
     with (
         open(opts.out / "services.log", "w") as service_log,
-        Launcher(opts.compose, env=launch_env(opts), output=service_log, timeout_s=120),
+        Launcher(
+            opts.compose,
+            env=pipeline_env(opts.port, opts.out / "memory.sqlite3", namespace=opts.namespace),
+            output=service_log,
+            timeout_s=120,
+        ),
     ):
         cfg = BusConfig(connect=(f"tcp/127.0.0.1:{opts.port}",), namespace=opts.namespace)
         with Bus(cfg, "demo") as bus:

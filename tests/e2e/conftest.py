@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,19 +26,13 @@ class Pipeline:
 @contextlib.contextmanager
 def launched(folder: Path) -> Iterator[Pipeline]:
     """Start a fresh pipeline (empty memory in ``folder``) on a free port; stop it on exit."""
+    from procmem.demo import pipeline_env
     from procmem.launcher import Launcher
 
     port = free_port()
     folder.mkdir(parents=True, exist_ok=True)
     db = folder / "memory.sqlite3"
-    env = {
-        **os.environ,
-        "PROCMEM_PORT": str(port),
-        "PROCMEM_DB": str(db),
-        "PROCMEM_SOURCE": "none",
-        "PROCMEM_QOS": "deterministic",
-        "PROCMEM_LOG": "warning",
-    }
+    env = pipeline_env(port, db)
     log = io.StringIO()
     with Launcher(ROOT / "compose.yaml", env=env, output=log, timeout_s=120):
         yield Pipeline(BusConfig(connect=(f"tcp/127.0.0.1:{port}",)), port, log)

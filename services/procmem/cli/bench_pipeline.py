@@ -86,20 +86,13 @@ def in_process_fps(path: Path) -> float:
 @contextlib.contextmanager
 def _launched(compose: Path, folder: Path, qos: str) -> Iterator[tuple[Any, int]]:
     """Router, memory, voting, recognition and segmentation from ``compose`` on a free port."""
-    import os
 
     from procmem.busconfig import free_port
+    from procmem.demo import pipeline_env
     from procmem.launcher import Launcher
 
     port = free_port()
-    env = {
-        **os.environ,
-        "PROCMEM_PORT": str(port),
-        "PROCMEM_DB": str(folder / f"memory-{port}.sqlite3"),
-        "PROCMEM_SOURCE": "none",
-        "PROCMEM_QOS": qos,
-        "PROCMEM_LOG": "warning",
-    }
+    env = pipeline_env(port, folder / f"memory-{port}.sqlite3", qos=qos)
     with (
         open(folder / f"services-{port}.log", "w") as log,
         Launcher(compose, services=["segmentation"], env=env, output=log, timeout_s=120) as launcher,
