@@ -33,7 +33,7 @@ from typing import Any
 from procmem import bus, keys
 from procmem.errors import ProcmemError, SchemaError
 from procmem.messages import DemoControl, Frame
-from procmem.sources import SPECS, Item, Source, open_source
+from procmem.sources import SPECS, Item, Source, StandbySource, open_source
 
 log = logging.getLogger(__name__)
 
@@ -195,7 +195,7 @@ def run(
             cfg.qos,
         )
         stats = stream(source, b.publish, stop, report_s, loop=loop)
-        if getattr(source, "standby", False):
+        if isinstance(source, StandbySource):
             stop.wait()
     log.info("capture: stopped after %s", stats.line())
     return stats

@@ -237,7 +237,6 @@ class StandbySource:
 
     name = "none"
     dropped = 0
-    standby = True
 
     def items(self) -> Iterator[Item]:
         return iter(())

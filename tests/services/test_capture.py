@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import itertools
 import os
@@ -28,6 +29,29 @@ from tests.conftest import FIXTURES, Router, procmem_cmd
 
 T0 = 1_700_000_000_000_000_000
 ENV = {**os.environ, "PROCMEM_LOG": "info"}
+
+
+@contextlib.contextmanager
+def capture_process(router: Router, *args: str) -> Iterator[subprocess.Popen[str]]:
+    """A ``procmem run capture`` process on the test router; killed if the test leaves it running."""
+    proc = subprocess.Popen(
+        procmem_cmd("run", "capture", *args, "-e", router.endpoint, "-n", "test"),
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def sigterm(proc: subprocess.Popen[str]) -> str:
+    """Stop ``proc`` as a launcher would; returns its stderr."""
+    proc.send_signal(signal.SIGTERM)
+    return proc.communicate(timeout=5)[1]
 
 
 def tiny_frame(i: int, stamp_ns: int = 0) -> Frame:
@@ -203,22 +227,11 @@ def test_the_live_renderer_process_reports_drops_holds_its_token_and_stops_on_si
         inbox = Inbox()
         listener.subscribe([keys.FRAME.key("test")], inbox)
         args = ("--source", "sim:sort-toys:3", "--fps", "400", "--report-s", "0.2")
-        proc = subprocess.Popen(
-            procmem_cmd("run", "capture", *args, "-e", router.endpoint, "-n", "test"),
-            stderr=subprocess.PIPE,
-            text=True,
-            env=ENV,
-        )
-        try:
+        with capture_process(router, *args) as proc:
             assert wait_for(lambda: "capture" in listener.alive_services(0.5), 20)
             assert inbox.get(timeout=10) is not None
             time.sleep(0.5)  # let a few progress lines go by
-            proc.send_signal(signal.SIGTERM)
-            _, err = proc.communicate(timeout=5)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
+            err = sigterm(proc)
         assert proc.returncode == 0, err
         progress = re.findall(r"capture: (\d+) frames \(.*dropped (\d+) late", err)
         assert len(progress) >= 2, err  # periodic lines, then the one at exit
@@ -396,19 +409,8 @@ def test_a_standby_camera_holds_its_token_publishes_nothing_and_stops_on_sigterm
     with Bus(BusConfig(connect=(router.endpoint,), namespace="test"), "test") as listener:
         inbox = Inbox()
         listener.subscribe([listener.key("**")], inbox)
-        proc = subprocess.Popen(
-            procmem_cmd("run", "capture", "--source", "none", "-e", router.endpoint, "-n", "test"),
-            stderr=subprocess.PIPE,
-            text=True,
-            env=ENV,
-        )
-        try:
+        with capture_process(router, "--source", "none") as proc:
             assert wait_for(lambda: "capture" in listener.alive_services(0.5), 20)
             assert inbox.get(timeout=1.0) is None
-            proc.send_signal(signal.SIGTERM)
-            _, err = proc.communicate(timeout=5)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
+            err = sigterm(proc)
         assert proc.returncode == 0, err
