@@ -18,9 +18,12 @@ import numpy as np
 from procmem import messages
 from procmem.core.depth import depth_edges, fill_holes, height_steps
 from procmem.core.plane import Intrinsics, Plane, fit_plane, heights, rays, sample_points
-from procmem.core.skin import Blob, SkinHistogram, largest_blob, skin_rule
+from procmem.core.skin import Blob, SkinHistogram, even_window, largest_blob, skin_rule
 from procmem.errors import SchemaError
 from procmem.frames import bgr_of, frame_arrays
+
+Window = tuple[slice, slice]
+"""Rows and columns of an image window."""
 
 PATCH = 32
 """Side of the grey patch every hypothesis carries (the paper reshapes boxes to 32x32)."""
@@ -68,9 +71,14 @@ class Segmentation:
     heights: np.ndarray | None = None
 
 
+def _scale(width: int) -> int:
+    """Pixel lengths scale with the image width (parameters are for 320 pixels)."""
+    return max(1, round(width / 320))
+
+
 def _angle(mask: np.ndarray) -> float:
     """Major-axis orientation in degrees in [-90, 90), x to the right, y down."""
-    m = cv2.moments(mask.astype(np.uint8), binaryImage=True)
+    m = cv2.moments(mask.view(np.uint8), binaryImage=True)
     theta = 0.5 * np.degrees(np.arctan2(2.0 * m["mu11"], m["mu20"] - m["mu02"]))
     return float(theta - 180.0 if theta >= 90.0 else theta)
 
@@ -104,26 +112,46 @@ def _region(
     return Region(box=box, area=area, centroid=centroid, height=top, angle=_angle(m), patch=patch, mask=m)
 
 
-def _table_region(h: np.ndarray, threshold: float, stride: int) -> np.ndarray:
-    """Image region of the table: the convex hull of its inlier pixels on the sampling grid."""
+def _table_region(h: np.ndarray, threshold: float, stride: int) -> tuple[np.ndarray, Window | None]:
+    """Image region of the table: the convex hull of its inlier pixels on the sampling grid, and
+    the window holding it with a one-pixel margin (None when there is no hull).
+
+    Nothing outside the window can become an object, so regions are labelled inside it only; the
+    margin makes a 3x3 opening inside the window equal to the opening of the whole image.
+    """
     ys, xs = np.nonzero(np.abs(h[stride // 2 :: stride, stride // 2 :: stride]) < threshold)
     hull = np.zeros(h.shape, np.uint8)
-    if len(xs) >= 3:
-        pts = (np.stack([xs, ys], axis=1) * stride + stride // 2).astype(np.int32)
-        cv2.fillConvexPoly(hull, cv2.convexHull(pts), 1)
-    return hull.astype(bool)
+    if len(xs) < 3:
+        return hull.view(bool), None
+    pts = (np.stack([xs, ys], axis=1) * stride + stride // 2).astype(np.int32)
+    cv2.fillConvexPoly(hull, cv2.convexHull(pts), 1)
+    x, y, w, hh = cv2.boundingRect(hull)
+    x0, y0 = max(x - 1, 0), max(y - 1, 0)
+    return hull.view(bool), even_window(x0, y0, x + w + 1 - x0, y + hh + 1 - y0)
 
 
 def _arm_labels(
-    labels: np.ndarray, stats: np.ndarray, ring: np.ndarray | None, h: np.ndarray, floating: float
+    labels: np.ndarray,
+    stats: np.ndarray,
+    ring: np.ndarray | None,
+    h: np.ndarray,
+    floating: float,
+    window: Window,
+    shape: tuple[int, ...],
 ) -> set[int]:
     """Components that touch the image border and either the hand or nothing below ``floating``
-    metres above the table: pieces of the sleeve or forearm (objects stand on the table)."""
-    height, width = labels.shape
+    metres above the table: pieces of the sleeve or forearm (objects stand on the table).
+
+    ``labels``, ``stats``, ``ring`` and ``h`` are inside ``window`` of an image of ``shape``.
+    """
+    height, width = shape[:2]
     x, y, w, hh = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3]
-    m = 10 * max(1, round(width / 320))  # the table hull is traced on the sampling grid
-    border = np.flatnonzero((x <= m) | (y <= m) | (x + w >= width - m) | (y + hh >= height - m))
-    touching = set(np.unique(labels[ring]).tolist()) if ring is not None else set()
+    gx, gy = x + window[1].start, y + window[0].start
+    m = 10 * _scale(width)  # the table hull is traced on the sampling grid
+    border = np.flatnonzero((gx <= m) | (gy <= m) | (gx + w >= width - m) | (gy + hh >= height - m))
+    touching = (
+        set(np.flatnonzero(np.bincount(labels[ring], minlength=1)).tolist()) if ring is not None else set()
+    )
     arm = set()
     for k in border[border > 0]:
         sl = (slice(y[k], y[k] + hh[k]), slice(x[k], x[k] + w[k]))
@@ -209,47 +237,68 @@ def segment(
     if not (depth_m > 0).any():
         return Segmentation(status="no_depth")
     height, width = depth_m.shape
-    scale = max(1, round(width / 320))
+    scale = _scale(width)
     grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
     depth = fill_holes(depth_m, grey, radius=params.fill_radius)
     plane = fit_plane(sample_points(depth, intr, params.stride * scale), threshold=params.plane_threshold)
     if plane is None:
         return Segmentation(status="no_plane")
     h = heights(depth, plane, intr)
-    above = (h > params.min_height) & (h < params.max_height)
-    above &= _table_region(h, 2 * params.plane_threshold, params.stride * scale)
-    cut = depth_edges(depth) | height_steps(h, params.step)
+    lifted = h > params.min_height
+    table, window = _table_region(h, 2 * params.plane_threshold, params.stride * scale)
+    above = lifted & (h < params.max_height) & table
+    free = ~(depth_edges(depth) | height_steps(h, params.step))  # not on a depth or height cut
     area_scale = scale * scale
     skin_mask = skin.mask(bgr) if skin is not None else skin_rule(bgr)
-    skin_mask[cut | ~(h > params.min_height)] = 0  # a hand is above the table; wooden tabletops are not
+    skin_mask *= lifted & free  # a hand is above the table; wooden tabletops are not
     blob = largest_blob(skin_mask, min_area=params.hand_min_area * area_scale)
     hand, ring = None, None
     if blob is not None:
         box, local = _hand_part(blob, depth, intr, params.hand_length)
         hand = _region(local, box, int(local.sum()), depth, h, grey, intr)
         k = 2 * params.hand_margin * scale + 1
-        hand_u8 = blob.mask.astype(np.uint8)
-        cut |= cv2.dilate(hand_u8, np.ones((k, k), np.uint8)).astype(bool)
-        ring = cv2.dilate(hand_u8, np.ones((k + 4 * scale, k + 4 * scale), np.uint8)).astype(bool)
-    mask = (above & ~cut).astype(np.uint8)
-    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        hand_u8 = blob.mask.view(np.uint8)
+        free &= ~cv2.dilate(hand_u8, np.ones((k, k), np.uint8)).view(bool)
+        ring = cv2.dilate(hand_u8, np.ones((k + 4 * scale, k + 4 * scale), np.uint8)).view(bool)
+    objects = [] if window is None else _objects(above & free, ring, window, depth, h, grey, intr, params)
+    return Segmentation(status="ok", plane=plane, objects=objects, hand=hand, above=above, heights=h)
+
+
+def _objects(
+    free: np.ndarray,
+    ring: np.ndarray | None,
+    window: Window,
+    depth: np.ndarray,
+    h: np.ndarray,
+    grey: np.ndarray,
+    intr: Intrinsics,
+    params: SegmentParams,
+) -> list[Region]:
+    """Object regions (largest first) of the above-table, uncut mask ``free``, which is empty
+    outside ``window``: opened, split into 4-connected components inside the window, arm
+    pieces dropped and nested parts grouped."""
+    mask = cv2.morphologyEx(free[window].view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=4)
-    arm = _arm_labels(labels, stats, ring, h, params.floating)
+    hw = h[window]
+    arm = _arm_labels(
+        labels, stats, None if ring is None else ring[window], hw, params.floating, window, h.shape
+    )
     order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if k not in arm]
+    oy, ox = window[0].start, window[1].start
+    min_area = params.min_area * _scale(h.shape[1]) ** 2
     objects = []
-    for group in _nested_groups(stats, order, labels, h):
+    for group in _nested_groups(stats, order, labels, hw):
         x0, y0 = stats[group, 0].min(), stats[group, 1].min()
         x1, y1 = (stats[group, 0] + stats[group, 2]).max(), (stats[group, 1] + stats[group, 3]).max()
         area = int(stats[group, 4].sum())
-        if area < params.min_area * area_scale:
+        if area < min_area:
             continue
-        window = labels[y0:y1, x0:x1]
-        local = window == group[0] if len(group) == 1 else np.isin(window, group)
-        objects.append(
-            _region(local, [int(x0), int(y0), int(x1 - x0), int(y1 - y0)], area, depth, h, grey, intr)
-        )
+        part = labels[y0:y1, x0:x1]
+        local = part == group[0] if len(group) == 1 else np.isin(part, group)
+        box = [int(x0 + ox), int(y0 + oy), int(x1 - x0), int(y1 - y0)]
+        objects.append(_region(local, box, area, depth, h, grey, intr))
     objects.sort(key=lambda r: -r.area)
-    return Segmentation(status="ok", plane=plane, objects=objects, hand=hand, above=above, heights=h)
+    return objects
 
 
 def _hypothesis(r: Region) -> messages.Hypothesis:

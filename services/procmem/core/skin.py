@@ -73,10 +73,24 @@ class Blob:
     area: int
 
 
+def even_window(x: int, y: int, w: int, h: int) -> tuple[slice, slice]:
+    """Rows and columns of box [x, y, w, h] grown up and left to an even origin.
+
+    OpenCV labels 8-connected regions in 2x2 blocks, so a window whose origin is even numbers
+    its regions in the same order as the whole image does (and is several times faster to
+    label than the whole image when the mask is sparse).
+    """
+    return slice(y & ~1, y + h), slice(x & ~1, x + w)
+
+
 def largest_blob(mask: np.ndarray, *, min_area: int) -> Blob | None:
     """The largest 8-connected region of a uint8 mask after a 3x3 opening, if big enough."""
     opened = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
+    box = cv2.boundingRect(opened)
+    if box[2] == 0:
+        return None
+    rows, cols = even_window(*box)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(opened[rows, cols], connectivity=8)
     if n <= 1:
         return None
     k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
@@ -84,4 +98,6 @@ def largest_blob(mask: np.ndarray, *, min_area: int) -> Blob | None:
     if area < min_area:
         return None
     x, y, w, h = (int(v) for v in stats[k, :4])
-    return Blob(mask=labels == k, box=[x, y, w, h], area=area)
+    full = np.zeros(mask.shape, bool)
+    full[rows, cols] = labels == k
+    return Blob(mask=full, box=[x + cols.start, y + rows.start, w, h], area=area)
