@@ -69,21 +69,19 @@ def depth_edges(depth: np.ndarray, *, absolute: float = 0.01, relative: float = 
     object from the hand or arm in front of it while leaving the front surface whole.
     """
     z = np.asarray(depth, np.float32)
+    valid = z > 0
     edges = np.zeros(z.shape, bool)
-    rel = np.float32(relative)
-    for axis in (0, 1):
-        a = z[:-1, :] if axis == 0 else z[:, :-1]
-        b = z[1:, :] if axis == 0 else z[:, 1:]
+    rel, base = np.float32(relative), np.float32(absolute)
+    for a, b, va, vb, ea, eb in (
+        (z[:-1], z[1:], valid[:-1], valid[1:], edges[:-1], edges[1:]),
+        (z[:, :-1], z[:, 1:], valid[:, :-1], valid[:, 1:], edges[:, :-1], edges[:, 1:]),
+    ):
         diff = a - b
-        thr = np.float32(absolute) + rel * np.minimum(a, b)
-        far_a = diff > thr  # a is farther
-        far_b = -diff > thr
-        if axis == 0:
-            edges[:-1, :] |= far_a & (b > 0)
-            edges[1:, :] |= far_b & (a > 0)
-        else:
-            edges[:, :-1] |= far_a & (b > 0)
-            edges[:, 1:] |= far_b & (a > 0)
+        thr = np.minimum(a, b)
+        thr *= rel
+        thr += base
+        ea |= (diff > thr) & vb  # a is farther
+        eb |= (np.negative(diff, out=diff) > thr) & va
     return edges
 
 
@@ -96,10 +94,10 @@ def height_steps(heights: np.ndarray, step: float, reach: int = 1) -> np.ndarray
     steps = np.zeros(h.shape, bool)
     s = np.float32(step)
     r = reach
-    dy = h[:-r, :] - h[r:, :]
-    steps[r:, :] |= dy > s
-    steps[:-r, :] |= -dy > s
-    dx = h[:, :-r] - h[:, r:]
-    steps[:, r:] |= dx > s
-    steps[:, :-r] |= -dx > s
+    for diff, upper, lower in (
+        (h[:-r] - h[r:], steps[r:], steps[:-r]),
+        (h[:, :-r] - h[:, r:], steps[:, r:], steps[:, :-r]),
+    ):
+        upper |= diff > s
+        lower |= np.negative(diff, out=diff) > s
     return steps

@@ -66,6 +66,26 @@ def _refit(points: np.ndarray) -> tuple[np.ndarray, float]:
     return normal, d
 
 
+def _planes(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals and offsets of the planes through point triples (batch, 3, 3), skipping
+    degenerate triples; written out component-wise (the same arithmetic as ``np.cross`` and
+    ``np.linalg.norm``), which is several times cheaper for small batches."""
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    normals = np.empty_like(e1)
+    normals[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
+    normals[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
+    normals[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    sq = normals * normals
+    norms = np.sqrt(sq[:, 0] + sq[:, 1] + sq[:, 2])
+    ok = norms > 1e-9
+    if ok.all():
+        normals /= norms[:, None]
+        first = tri[:, 0]
+    else:
+        normals, first = normals[ok] / norms[ok, None], tri[ok, 0]
+    return normals, -np.einsum("ij,ij->i", normals, first)
+
+
 def fit_plane(
     points: np.ndarray,
     *,
@@ -86,15 +106,13 @@ def fit_plane(
     iterations, needed = 0, float(max_iterations)
     while iterations < min(needed, max_iterations):
         tri = points[rng.integers(0, n, size=(batch, 3))]
-        normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        norms = np.linalg.norm(normals, axis=1)
-        ok = norms > 1e-9
-        normals = normals[ok] / norms[ok, None]
-        d = -np.einsum("ij,ij->i", normals, tri[ok, 0])
+        normals, d = _planes(tri)
         iterations += batch
         if not len(normals):
             continue
-        counts = (np.abs(points @ normals.T + d) < threshold).sum(axis=0)
+        distance = points @ normals.T
+        distance += d
+        counts = np.count_nonzero(np.abs(distance, out=distance) < threshold, axis=0)
         k = int(np.argmax(counts))
         if counts[k] > best_count:
             best_count, best = int(counts[k]), (normals[k], float(d[k]))
@@ -117,5 +135,7 @@ def fit_plane(
 def heights(depth: np.ndarray, plane: Plane, intr: Intrinsics) -> np.ndarray:
     """Signed distance of every pixel's 3-D point from the plane (metres; 0 where depth is 0)."""
     xn, yn = rays(depth.shape[0], depth.shape[1], intr)
-    a, b, c = (float(v) for v in plane.normal)
-    return (depth * (a * xn + b * yn + c) + np.float32(plane.d) * (depth > 0)).astype(np.float32)
+    a, b, c = (np.float32(v) for v in plane.normal)
+    # a * x/z + b * y/z + c per pixel, as a sum of a row and a column term
+    scale = (a * xn[:1] + b * yn[:, :1]) + c
+    return depth * scale + np.float32(plane.d) * (depth > 0)
