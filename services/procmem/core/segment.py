@@ -97,13 +97,13 @@ def _region(
     m = mask  # the region's mask inside its box
     z = depth[sl]
     valid = m & (z > 0)
-    if valid.any():
+    zs = z[valid]
+    if len(zs):
         xn, yn = rays(depth.shape[0], depth.shape[1], intr)
-        zs = z[valid]
         centroid = [
             float(np.dot(xn[sl][valid], zs)) / len(zs),
             float(np.dot(yn[sl][valid], zs)) / len(zs),
-            float(zs.mean()),
+            float(np.float32(float(np.add.reduce(zs)) / len(zs))),  # zs.mean() without its overhead
         ]
         top = float(h[sl][valid].max())
     else:
@@ -172,8 +172,7 @@ def _hand_part(
     height, width = blob.mask.shape
     bx, by, bw, bh = blob.box
     local = blob.mask[by : by + bh, bx : bx + bw]
-    ys, xs = np.nonzero(local)
-    xs, ys = xs + bx, ys + by
+    xs, ys = cv2.findNonZero(local.view(np.uint8)).reshape(-1, 2).T + np.array([[bx], [by]], np.int32)
     m = 3
     on_edge = (xs < m) | (ys < m) | (xs >= width - m) | (ys >= height - m)
     if not on_edge.any():
@@ -264,6 +263,28 @@ def segment(
     return Segmentation(status="ok", plane=plane, objects=objects, hand=hand, above=above, heights=h)
 
 
+def _components(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Labels and statistics of ``cv2.connectedComponentsWithStats(mask, connectivity=4)``
+    (background row: the whole mask), gathered from the set pixels only: OpenCV's statistics
+    visit every pixel and cost three times the labelling of a sparse mask."""
+    n, labels = cv2.connectedComponents(mask, connectivity=4)
+    height, width = mask.shape
+    stats = np.zeros((n, 5), np.int32)
+    stats[0] = 0, 0, width, height, mask.size
+    if n == 1:
+        return labels, stats
+    xs, ys = cv2.findNonZero(mask).reshape(-1, 2).T
+    lab = labels[ys, xs]
+    for axis, (pos, size) in enumerate(((xs, width), (ys, height))):
+        seen = np.bincount(lab * size + pos, minlength=n * size).reshape(n, size)[1:] > 0
+        first = seen.argmax(axis=1)
+        stats[1:, axis] = first
+        stats[1:, 2 + axis] = size - seen[:, ::-1].argmax(axis=1) - first
+    stats[1:, 4] = np.bincount(lab, minlength=n)[1:]
+    stats[0, 4] -= len(lab)
+    return labels, stats
+
+
 def _objects(
     free: np.ndarray,
     ring: np.ndarray | None,
@@ -278,7 +299,7 @@ def _objects(
     outside ``window``: opened, split into 4-connected components inside the window, arm
     pieces dropped and nested parts grouped."""
     mask = cv2.morphologyEx(free[window].view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=4)
+    labels, stats = _components(mask)
     hw = h[window]
     arm = _arm_labels(
         labels, stats, None if ring is None else ring[window], hw, params.floating, window, h.shape
