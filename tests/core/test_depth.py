@@ -55,3 +55,15 @@ def test_height_steps_mark_the_lower_side_of_a_step():
     assert steps[:, 2].all() and steps.sum() == 3
     ramp = np.tile(np.linspace(0, 0.05, 6, dtype=np.float32), (3, 1))  # 1 cm per pixel: a slope
     assert not height_steps(ramp, 0.012).any()
+
+
+def test_column_sums_add_in_numpys_row_sum_order():
+    from procmem.core.depth import column_sums
+
+    rng = np.random.default_rng(2)
+    for n in (3, 9, 25, 49, 130):
+        rows = (rng.random((n, 500)) * rng.random((1, 500)) * 10.0 ** rng.integers(-3, 4, (n, 1))).astype(
+            np.float32
+        )
+        assert column_sums(rows).tobytes() == np.ascontiguousarray(rows.T).sum(axis=1).tobytes()
+    assert column_sums(np.array([[1.0], [2.0], [3.0]] * 3, np.float32)).tolist() == [18.0]

@@ -42,3 +42,18 @@ def test_same_points_same_plane():
     pts = sample_points(depth, QVGA, 8)
     a, b = fit_plane(pts), fit_plane(pts)
     assert a is not None and b is not None and a.coefficients() == b.coefficients()
+
+
+def test_planes_through_known_triples():
+    from procmem.core.plane import _planes
+
+    tri = np.array([[[0, 0, 1], [1, 0, 1], [0, 1, 1]], [[0, 0, 2], [0, 0, 2], [1, 1, 2]]], float)
+    normals, d = _planes(tri)  # the second triple is degenerate and skipped
+    assert normals.tolist() == [[0.0, 0.0, 1.0]] and d.tolist() == [-1.0]
+    rng = np.random.default_rng(5)
+    tri = rng.normal(size=(40, 3, 3))
+    normals, d = _planes(tri)
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    expected = cross / np.linalg.norm(cross, axis=1)[:, None]
+    assert normals.tobytes() == expected.tobytes()
+    assert d.tobytes() == (-np.einsum("ij,ij->i", expected, tri[:, 0])).tobytes()

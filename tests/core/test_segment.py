@@ -52,3 +52,18 @@ def test_rgb_and_bgr_frames_agree_and_output_is_deterministic():
     a = segment_frame(qvga_frame(0, bgr, depth * 1000))[0]
     rgb = dataclasses.replace(qvga_frame(0, bgr[..., ::-1], depth * 1000), color_encoding="rgb8")
     assert segment_frame(rgb)[0] == a == segment_frame(qvga_frame(0, bgr, depth * 1000))[0]
+
+
+def test_component_statistics_match_opencvs():
+    import cv2
+
+    from procmem.core.segment import _components
+
+    rng = np.random.default_rng(6)
+    for _ in range(50):
+        shape = tuple(int(v) for v in rng.integers(1, 60, 2))
+        mask = (rng.random(shape) < rng.random()).astype(np.uint8)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=4)
+        mine, mine_stats = _components(mask)
+        assert np.array_equal(mine, labels) and np.array_equal(mine_stats[1:], stats[1:])
+        assert mine_stats[0].tolist() == [0, 0, shape[1], shape[0], stats[0, 4]]

@@ -1,6 +1,7 @@
+import cv2
 import numpy as np
 
-from procmem.core.skin import SkinHistogram, largest_blob, lut_index, rule_predict, skin_rule
+from procmem.core.skin import SkinHistogram, even_window, largest_blob, lut_index, rule_predict, skin_rule
 from tests.core.scenes import SKIN_BGR
 
 
@@ -34,3 +35,24 @@ def test_histogram_learns_a_known_colour_split():
 def test_lut_index_is_rgb_major():
     assert lut_index(np.array([[0, 0, 255]], np.uint8)).tolist() == [31 << 10]
     assert lut_index(np.array([[255, 0, 0]], np.uint8)).tolist() == [31]
+
+
+def test_even_window_grows_a_box_to_an_even_origin():
+    rows, cols = even_window(3, 5, 4, 2)  # x 3..6, y 5..6
+    assert (rows, cols) == (slice(4, 7), slice(2, 7))
+    assert even_window(2, 0, 1, 1) == (slice(0, 1), slice(2, 3))
+
+
+def test_largest_blob_in_its_window_matches_labelling_the_whole_image():
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        mask = np.zeros((40, 50), np.uint8)
+        for _ in range(4):  # a few equal and unequal squares at odd and even places
+            x, y, s = int(rng.integers(1, 44)), int(rng.integers(1, 34)), int(rng.integers(3, 8))
+            mask[y : y + s, x : x + s] = 255
+        opened = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
+        k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        blob = largest_blob(mask, min_area=1)
+        assert blob is not None and np.array_equal(blob.mask, labels == k)
+        assert blob.box == stats[k, :4].tolist() and blob.area == stats[k, 4]

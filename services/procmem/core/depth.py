@@ -23,6 +23,32 @@ def _kernel(radius: int, sigma_space: float, sigma_color: float) -> tuple[np.nda
     return np.stack([dy.ravel(), dx.ravel()]), spatial, color
 
 
+@functools.cache
+def _pair_weights(sigma_color: float) -> np.ndarray:
+    """Colour weight of every (centre grey, neighbour grey) pair, at index centre * 256 + neighbour."""
+    color = _kernel(0, 1.0, sigma_color)[2]
+    g = np.arange(256)
+    return color[np.abs(g[:, None] - g[None, :])].ravel()
+
+
+def column_sums(rows: np.ndarray) -> np.ndarray:
+    """``rows.sum(axis=0)`` of an (n, N) float array, added in the order numpy's pairwise sum
+    adds each row of the transposed (N, n) array (8 running sums combined as a tree, then the
+    rest in turn), so it is bit-identical to ``rows.T.sum(axis=1)`` while every addition runs
+    over N values at once instead of n."""
+    n = len(rows)
+    if not 8 <= n <= 128:  # numpy's plain loop or its recursive split
+        return np.ascontiguousarray(rows.T).sum(axis=1)
+    acc = rows[:8].copy()
+    for i in range(8, n - n % 8, 8):
+        acc += rows[i : i + 8]
+    pairs = acc[0::2] + acc[1::2]
+    total = (pairs[0] + pairs[1]) + (pairs[2] + pairs[3])
+    for i in range(n - n % 8, n):
+        total += rows[i]
+    return total
+
+
 def fill_holes(
     depth: np.ndarray,
     grey: np.ndarray,
@@ -33,30 +59,32 @@ def fill_holes(
 ) -> np.ndarray:
     """Fill zero pixels of float ``depth`` (HxW) from valid neighbours of similar grey level.
 
-    Returns a new float32 array; holes with no valid neighbour in the window stay 0.
+    Returns a new float32 array; holes with no valid neighbour in the window stay 0. Arrays
+    are (window offset, hole): long rows keep numpy's per-call overhead small.
     """
     depth = np.asarray(depth, np.float32)
     out = depth.copy()
     r = radius
-    valid = (depth > 0).astype(np.uint8)
+    valid = (depth > 0).view(np.uint8)
     # only holes with a valid pixel in their window can be filled: skip large empty areas
     reachable = cv2.dilate(valid, np.ones((2 * r + 1, 2 * r + 1), np.uint8))
-    holes = np.flatnonzero((reachable > valid).ravel())
+    holes = np.flatnonzero(reachable > valid)
     if holes.size == 0:
         return out
     h, w = depth.shape
-    offsets, spatial, color_lut = _kernel(radius, sigma_space, sigma_color)
+    offsets, spatial, _ = _kernel(radius, sigma_space, sigma_color)
     dpad = cv2.copyMakeBorder(depth, r, r, r, r, cv2.BORDER_CONSTANT, value=0).ravel()
     gpad = cv2.copyMakeBorder(np.asarray(grey, np.uint8), r, r, r, r, cv2.BORDER_REPLICATE).ravel()
     wp = w + 2 * r
-    ys, xs = np.divmod(holes, w)
-    centre = (ys + r) * wp + (xs + r)
-    idx = centre[:, None] + (offsets[0] * wp + offsets[1])[None, :]
-    dq = dpad[idx]
-    diff = np.abs(gpad[idx].astype(np.int16) - gpad[centre].astype(np.int16)[:, None])
-    weight = color_lut[diff] * spatial[None, :] * (dq > 0)
-    den = weight.sum(axis=1)
-    num = (weight * dq).sum(axis=1)
+    centre = holes + (holes // w) * (2 * r) + (r * wp + r)
+    idx = (offsets[0] * wp + offsets[1])[:, None] + centre[None, :]
+    dq = np.take(dpad, idx)
+    pairs = np.take(gpad, idx) + (gpad[centre].astype(np.intp) << 8)[None, :]
+    weight = np.take(_pair_weights(sigma_color), pairs)
+    weight *= spatial[:, None]
+    weight *= dq > 0
+    den = column_sums(weight)
+    num = column_sums(np.multiply(weight, dq, out=dq))
     filled = np.divide(num, den, out=np.zeros_like(num), where=den > 0)
     out.ravel()[holes] = filled
     return out

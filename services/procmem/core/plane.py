@@ -106,16 +106,16 @@ def fit_plane(
     iterations, needed = 0, float(max_iterations)
     while iterations < min(needed, max_iterations):
         tri = points[rng.integers(0, n, size=(batch, 3))]
-        normals, d = _planes(tri)
+        normals, offsets = _planes(tri)
         iterations += batch
         if not len(normals):
             continue
         distance = points @ normals.T
-        distance += d
+        distance += offsets
         counts = np.count_nonzero(np.abs(distance, out=distance) < threshold, axis=0)
         k = int(np.argmax(counts))
         if counts[k] > best_count:
-            best_count, best = int(counts[k]), (normals[k], float(d[k]))
+            best_count, best = int(counts[k]), (normals[k], float(offsets[k]))
             w = best_count / n
             needed = math.log(1 - probability) / math.log(1 - w**3) if w < 1 else 0.0
     if best is None:

@@ -307,16 +307,18 @@ def _objects(
     order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if k not in arm]
     oy, ox = window[0].start, window[1].start
     min_area = params.min_area * _scale(h.shape[1]) ** 2
+    rows = stats.tolist()  # plain ints: cheaper than numpy scalars for a few boxes
     objects = []
     for group in _nested_groups(stats, order, labels, hw):
-        x0, y0 = stats[group, 0].min(), stats[group, 1].min()
-        x1, y1 = (stats[group, 0] + stats[group, 2]).max(), (stats[group, 1] + stats[group, 3]).max()
-        area = int(stats[group, 4].sum())
+        area = sum(rows[k][4] for k in group)
         if area < min_area:
             continue
+        x0, y0 = min(rows[k][0] for k in group), min(rows[k][1] for k in group)
+        x1 = max(rows[k][0] + rows[k][2] for k in group)
+        y1 = max(rows[k][1] + rows[k][3] for k in group)
         part = labels[y0:y1, x0:x1]
         local = part == group[0] if len(group) == 1 else np.isin(part, group)
-        box = [int(x0 + ox), int(y0 + oy), int(x1 - x0), int(y1 - y0)]
+        box = [x0 + ox, y0 + oy, x1 - x0, y1 - y0]
         objects.append(_region(local, box, area, depth, h, grey, intr))
     objects.sort(key=lambda r: -r.area)
     return objects
