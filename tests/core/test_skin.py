@@ -41,6 +41,8 @@ def test_even_window_grows_a_box_to_an_even_origin():
     rows, cols = even_window(3, 5, 4, 2)  # x 3..6, y 5..6
     assert (rows, cols) == (slice(4, 7), slice(2, 7))
     assert even_window(2, 0, 1, 1) == (slice(0, 1), slice(2, 3))
+    assert even_window(3, 5, 4, 2, margin=1) == (slice(4, 8), slice(2, 8))
+    assert even_window(0, 1, 4, 2, margin=2) == (slice(0, 5), slice(0, 6))
 
 
 def test_largest_blob_in_its_window_matches_labelling_the_whole_image():

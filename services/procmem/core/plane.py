@@ -57,7 +57,7 @@ def sample_points(depth: np.ndarray, intr: Intrinsics, stride: int) -> np.ndarra
 
 
 def _refit(points: np.ndarray) -> tuple[np.ndarray, float]:
-    centre = points.mean(axis=0)
+    centre = np.add.reduce(points, axis=0) / len(points)  # points.mean(axis=0), less overhead
     centred = points - centre
     normal = np.linalg.eigh(centred.T @ centred)[1][:, 0]
     d = -float(normal @ centre)
@@ -123,7 +123,7 @@ def fit_plane(
     normal, d = best
     for _ in range(2):
         inliers = np.abs(points @ normal + d) < threshold
-        if inliers.sum() < 3:
+        if np.count_nonzero(inliers) < 3:
             return None
         normal, d = _refit(points[inliers])
     fraction = float((np.abs(points @ normal + d) < threshold).mean())

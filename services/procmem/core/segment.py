@@ -119,15 +119,19 @@ def _table_region(h: np.ndarray, threshold: float, stride: int) -> tuple[np.ndar
     Nothing outside the window can become an object, so regions are labelled inside it only; the
     margin makes a 3x3 opening inside the window equal to the opening of the whole image.
     """
-    ys, xs = np.nonzero(np.abs(h[stride // 2 :: stride, stride // 2 :: stride]) < threshold)
+    inlier = np.abs(h[stride // 2 :: stride, stride // 2 :: stride]) < threshold
     hull = np.zeros(h.shape, np.uint8)
-    if len(xs) < 3:
+    if np.count_nonzero(inlier) < 3:
         return hull.view(bool), None
+    # the hull of each grid row's outermost inliers is the hull of them all, and much cheaper
+    rows = np.flatnonzero(inlier.any(axis=1))
+    left = inlier[rows].argmax(axis=1)
+    right = inlier.shape[1] - 1 - inlier[rows, ::-1].argmax(axis=1)
+    xs, ys = np.concatenate([left, right]), np.concatenate([rows, rows])
     pts = (np.stack([xs, ys], axis=1) * stride + stride // 2).astype(np.int32)
     cv2.fillConvexPoly(hull, cv2.convexHull(pts), 1)
     x, y, w, hh = cv2.boundingRect(hull)
-    x0, y0 = max(x - 1, 0), max(y - 1, 0)
-    return hull.view(bool), even_window(x0, y0, x + w + 1 - x0, y + hh + 1 - y0)
+    return hull.view(bool), even_window(x, y, w, hh, margin=1)
 
 
 def _arm_labels(
@@ -149,9 +153,11 @@ def _arm_labels(
     gx, gy = x + window[1].start, y + window[0].start
     m = 10 * _scale(width)  # the table hull is traced on the sampling grid
     border = np.flatnonzero((gx <= m) | (gy <= m) | (gx + w >= width - m) | (gy + hh >= height - m))
-    touching = (
-        set(np.flatnonzero(np.bincount(labels[ring], minlength=1)).tolist()) if ring is not None else set()
-    )
+    touching = set()
+    if ring is not None:
+        rx, ry, rw, rh = cv2.boundingRect(ring.view(np.uint8))
+        near = (slice(ry, ry + rh), slice(rx, rx + rw))
+        touching = set(np.flatnonzero(np.bincount(labels[near][ring[near]], minlength=1)).tolist())
     arm = set()
     for k in border[border > 0]:
         sl = (slice(y[k], y[k] + hh[k]), slice(x[k], x[k] + w[k]))
@@ -189,6 +195,23 @@ def _hand_part(
     return box, out
 
 
+def _hand_zones(blob: Blob, inner: int, outer: int) -> tuple[np.ndarray, np.ndarray]:
+    """The hand blob dilated by square kernels of sides ``inner`` (cut from the objects) and
+    ``outer`` (the ring that marks objects touching the hand), computed around the blob only."""
+    height, width = blob.mask.shape
+    x, y, w, h = blob.box
+    r = outer // 2 + 1
+    x0, y0 = max(x - r, 0), max(y - r, 0)
+    window = slice(y0, min(y + h + r, height)), slice(x0, min(x + w + r, width))
+    hand = blob.mask[window].view(np.uint8)
+    zones = []
+    for side in (inner, outer):
+        zone = np.zeros(blob.mask.shape, bool)
+        zone[window] = cv2.dilate(hand, np.ones((side, side), np.uint8)).view(bool)
+        zones.append(zone)
+    return zones[0], zones[1]
+
+
 def _nested_groups(
     stats: np.ndarray, order: list[int], labels: np.ndarray, h: np.ndarray, inside: float = 0.8
 ) -> list[list[int]]:
@@ -200,17 +223,19 @@ def _nested_groups(
     merged back. Something lying on a larger object (bread on a dish) rises above it and stays.
     """
 
+    boxes = stats[:, :4].tolist()  # plain ints: numpy scalars are slow in this loop
+
     def top(k: int) -> float:
-        x, y, w, hh = stats[k, :4]
+        x, y, w, hh = boxes[k]
         window = (slice(y, y + hh), slice(x, x + w))
         return float(h[window][labels[window] == k].max())
 
     groups: list[list[int]] = []
     tops: dict[int, float] = {}  # computed only for components that need comparing
     for k in order:
-        x, y, w, hh = stats[k, :4]
+        x, y, w, hh = boxes[k]
         for g in groups:
-            gx, gy, gw, gh = stats[g[0], :4]
+            gx, gy, gw, gh = boxes[g[0]]
             iw = min(x + w, gx + gw) - max(x, gx)
             ih = min(y + hh, gy + gh) - max(y, gy)
             if iw > 0 and ih > 0 and iw * ih >= inside * w * hh:
@@ -256,9 +281,8 @@ def segment(
         box, local = _hand_part(blob, depth, intr, params.hand_length)
         hand = _region(local, box, int(local.sum()), depth, h, grey, intr)
         k = 2 * params.hand_margin * scale + 1
-        hand_u8 = blob.mask.view(np.uint8)
-        free &= ~cv2.dilate(hand_u8, np.ones((k, k), np.uint8)).view(bool)
-        ring = cv2.dilate(hand_u8, np.ones((k + 4 * scale, k + 4 * scale), np.uint8)).view(bool)
+        margin, ring = _hand_zones(blob, k, k + 4 * scale)
+        free &= ~margin
     objects = [] if window is None else _objects(above & free, ring, window, depth, h, grey, intr, params)
     return Segmentation(status="ok", plane=plane, objects=objects, hand=hand, above=above, heights=h)
 
@@ -344,7 +368,7 @@ def segment_frame(
     except SchemaError:
         seg = Segmentation(status="size_mismatch")
     else:
-        depth_m = depth_raw.astype(np.float32) * np.float32(1.0 / frame.depth_scale)
+        depth_m = np.multiply(depth_raw, np.float32(1.0 / frame.depth_scale), dtype=np.float32)
         seg = segment(
             np.ascontiguousarray(bgr_of(frame, color)),
             depth_m,

@@ -73,24 +73,27 @@ class Blob:
     area: int
 
 
-def even_window(x: int, y: int, w: int, h: int) -> tuple[slice, slice]:
-    """Rows and columns of box [x, y, w, h] grown up and left to an even origin.
+def even_window(x: int, y: int, w: int, h: int, margin: int = 0) -> tuple[slice, slice]:
+    """Rows and columns of box [x, y, w, h] grown by ``margin`` pixels (not past the image's
+    top-left corner; slicing stops at the other edges), then up and left to an even origin.
 
     OpenCV labels 8-connected regions in 2x2 blocks, so a window whose origin is even numbers
     its regions in the same order as the whole image does (and is several times faster to
     label than the whole image when the mask is sparse).
     """
-    return slice(y & ~1, y + h), slice(x & ~1, x + w)
+    x0, y0 = max(x - margin, 0), max(y - margin, 0)
+    return slice(y0 & ~1, y + h + margin), slice(x0 & ~1, x + w + margin)
 
 
 def largest_blob(mask: np.ndarray, *, min_area: int) -> Blob | None:
     """The largest 8-connected region of a uint8 mask after a 3x3 opening, if big enough."""
-    opened = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    box = cv2.boundingRect(opened)
-    if box[2] == 0:
+    x, y, w, h = cv2.boundingRect(mask)
+    if w == 0:
         return None
-    rows, cols = even_window(*box)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(opened[rows, cols], connectivity=8)
+    # open and label around the set pixels only; the one-pixel margin keeps the opening exact
+    rows, cols = even_window(x, y, w, h, margin=1)
+    opened = cv2.morphologyEx(mask[rows, cols], cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
     if n <= 1:
         return None
     k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
