@@ -121,11 +121,15 @@ def fit_plane(
     if best is None:
         return None
     normal, d = best
+    fitted = None
     for _ in range(2):
         inliers = np.abs(points @ normal + d) < threshold
         if np.count_nonzero(inliers) < 3:
             return None
+        if fitted is not None and np.array_equal(inliers, fitted):
+            break  # the same inliers would give the same plane again
         normal, d = _refit(points[inliers])
+        fitted = inliers
     fraction = float((np.abs(points @ normal + d) < threshold).mean())
     if fraction < min_inlier_fraction:
         return None

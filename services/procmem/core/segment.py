@@ -105,7 +105,7 @@ def _region(
             float(np.dot(yn[sl][valid], zs)) / len(zs),
             float(np.float32(float(np.add.reduce(zs)) / len(zs))),  # zs.mean() without its overhead
         ]
-        top = float(h[sl][valid].max())
+        top = float(np.maximum.reduce(h[sl][valid]))
     else:
         centroid, top = [0.0, 0.0, 0.0], 0.0
     patch = cv2.resize(grey[sl], (PATCH, PATCH), interpolation=cv2.INTER_AREA)
