@@ -112,17 +112,12 @@ def _region(
     return Region(box=box, area=area, centroid=centroid, height=top, angle=_angle(m), patch=patch, mask=m)
 
 
-def _table_region(h: np.ndarray, threshold: float, stride: int) -> tuple[np.ndarray, Window | None]:
-    """Image region of the table: the convex hull of its inlier pixels on the sampling grid, and
-    the window holding it with a one-pixel margin (None when there is no hull).
-
-    Nothing outside the window can become an object, so regions are labelled inside it only; the
-    margin makes a 3x3 opening inside the window equal to the opening of the whole image.
-    """
+def _table_region(h: np.ndarray, threshold: float, stride: int) -> np.ndarray:
+    """Image region of the table: the convex hull of its inlier pixels on the sampling grid."""
     inlier = np.abs(h[stride // 2 :: stride, stride // 2 :: stride]) < threshold
     hull = np.zeros(h.shape, np.uint8)
     if np.count_nonzero(inlier) < 3:
-        return hull.view(bool), None
+        return hull.view(bool)
     # the hull of each grid row's outermost inliers is the hull of them all, and much cheaper
     rows = np.flatnonzero(inlier.any(axis=1))
     left = inlier[rows].argmax(axis=1)
@@ -130,8 +125,7 @@ def _table_region(h: np.ndarray, threshold: float, stride: int) -> tuple[np.ndar
     xs, ys = np.concatenate([left, right]), np.concatenate([rows, rows])
     pts = (np.stack([xs, ys], axis=1) * stride + stride // 2).astype(np.int32)
     cv2.fillConvexPoly(hull, cv2.convexHull(pts), 1)
-    x, y, w, hh = cv2.boundingRect(hull)
-    return hull.view(bool), even_window(x, y, w, hh, margin=1)
+    return hull.view(bool)
 
 
 def _arm_labels(
@@ -269,12 +263,11 @@ def segment(
         return Segmentation(status="no_plane")
     h = heights(depth, plane, intr)
     lifted = h > params.min_height
-    table, window = _table_region(h, 2 * params.plane_threshold, params.stride * scale)
-    above = lifted & (h < params.max_height) & table
-    free = ~(depth_edges(depth) | height_steps(h, params.step))  # not on a depth or height cut
+    above = (
+        lifted & (h < params.max_height) & _table_region(h, 2 * params.plane_threshold, params.stride * scale)
+    )
+    free, skin_mask = _cuts_and_skin(bgr, depth, h, lifted, params.step, skin)
     area_scale = scale * scale
-    skin_mask = skin.mask(bgr) if skin is not None else skin_rule(bgr)
-    skin_mask *= lifted & free  # a hand is above the table; wooden tabletops are not
     blob = largest_blob(skin_mask, min_area=params.hand_min_area * area_scale)
     hand, ring = None, None
     if blob is not None:
@@ -283,7 +276,7 @@ def segment(
         k = 2 * params.hand_margin * scale + 1
         margin, ring = _hand_zones(blob, k, k + 4 * scale)
         free &= ~margin
-    objects = [] if window is None else _objects(above & free, ring, window, depth, h, grey, intr, params)
+    objects = _objects(above & free, ring, depth, h, grey, intr, params)
     return Segmentation(status="ok", plane=plane, objects=objects, hand=hand, above=above, heights=h)
 
 
@@ -309,19 +302,48 @@ def _components(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return labels, stats
 
 
+def _cuts_and_skin(
+    bgr: np.ndarray,
+    depth: np.ndarray,
+    h: np.ndarray,
+    lifted: np.ndarray,
+    step: float,
+    skin: SkinHistogram | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels on no depth or height cut (``free``), and the uint8 skin mask of lifted, free pixels.
+
+    Both matter only where something stands above the table (a hand is above it; wooden
+    tabletops are not), so they are computed inside the bounding box of ``lifted`` alone, grown
+    by a pixel so that the cuts there see all their neighbours; ``free`` is True outside it.
+    """
+    x, y, w, hh = cv2.boundingRect(lifted.view(np.uint8))
+    near = even_window(x, y, w, hh, margin=1)
+    free = np.ones(h.shape, bool)
+    free[near] = ~(depth_edges(depth[near]) | height_steps(h[near], step))
+    skin_near = skin.mask(bgr[near]) if skin is not None else skin_rule(bgr[near])
+    skin_near *= lifted[near] & free[near]
+    skin_mask = np.zeros(h.shape, np.uint8)
+    skin_mask[near] = skin_near
+    return free, skin_mask
+
+
 def _objects(
     free: np.ndarray,
     ring: np.ndarray | None,
-    window: Window,
     depth: np.ndarray,
     h: np.ndarray,
     grey: np.ndarray,
     intr: Intrinsics,
     params: SegmentParams,
 ) -> list[Region]:
-    """Object regions (largest first) of the above-table, uncut mask ``free``, which is empty
-    outside ``window``: opened, split into 4-connected components inside the window, arm
-    pieces dropped and nested parts grouped."""
+    """Object regions (largest first) of the above-table, uncut mask ``free``: opened, split into
+    4-connected components, arm pieces dropped and nested parts grouped.
+
+    All of it happens inside the bounding box of ``free``, grown by a pixel so that the 3x3
+    opening there equals the opening of the whole image.
+    """
+    x, y, w, hh = cv2.boundingRect(free.view(np.uint8))
+    window = even_window(x, y, w, hh, margin=1)
     mask = cv2.morphologyEx(free[window].view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     labels, stats = _components(mask)
     hw = h[window]
