@@ -281,23 +281,24 @@ def segment(
 
 
 def _components(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Labels and statistics of ``cv2.connectedComponentsWithStats(mask, connectivity=4)``
-    (background row: the whole mask), gathered from the set pixels only: OpenCV's statistics
-    visit every pixel and cost three times the labelling of a sparse mask."""
+    """Labels and statistics of ``cv2.connectedComponentsWithStats(mask, connectivity=4)`` for
+    a 0/1 uint8 mask (background row: the whole mask), gathered from the set pixels only:
+    OpenCV's statistics visit every pixel and cost three times the labelling of a sparse mask."""
     n, labels = cv2.connectedComponents(mask, connectivity=4)
     height, width = mask.shape
     stats = np.zeros((n, 5), np.int32)
     stats[0] = 0, 0, width, height, mask.size
     if n == 1:
         return labels, stats
-    xs, ys = cv2.findNonZero(mask).reshape(-1, 2).T
-    lab = labels[ys, xs]
+    xs, ys = cv2.findNonZero(mask).reshape(-1, 2).T  # in raster order, like the boolean index
+    lab = labels[mask.view(bool)]
     for axis, (pos, size) in enumerate(((xs, width), (ys, height))):
-        seen = np.bincount(lab * size + pos, minlength=n * size).reshape(n, size)[1:] > 0
+        counts = np.bincount(lab * size + pos, minlength=n * size).reshape(n, size)[1:]
+        seen = counts > 0
         first = seen.argmax(axis=1)
         stats[1:, axis] = first
         stats[1:, 2 + axis] = size - seen[:, ::-1].argmax(axis=1) - first
-    stats[1:, 4] = np.bincount(lab, minlength=n)[1:]
+    stats[1:, 4] = counts.sum(axis=1)
     stats[0, 4] -= len(lab)
     return labels, stats
 
