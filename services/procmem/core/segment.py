@@ -172,8 +172,10 @@ def _hand_part(
     height, width = blob.mask.shape
     bx, by, bw, bh = blob.box
     local = blob.mask[by : by + bh, bx : bx + bw]
-    xs, ys = cv2.findNonZero(local.view(np.uint8)).reshape(-1, 2).T + np.array([[bx], [by]], np.int32)
     m = 3
+    if bx >= m and by >= m and bx + bw <= width - m and by + bh <= height - m:
+        return blob.box, local  # the box keeps off the border
+    xs, ys = cv2.findNonZero(local.view(np.uint8)).reshape(-1, 2).T + np.array([[bx], [by]], np.int32)
     on_edge = (xs < m) | (ys < m) | (xs >= width - m) | (ys >= height - m)
     if not on_edge.any():
         return blob.box, local
