@@ -142,4 +142,4 @@ def heights(depth: np.ndarray, plane: Plane, intr: Intrinsics) -> np.ndarray:
     a, b, c = (np.float32(v) for v in plane.normal)
     # a * x/z + b * y/z + c per pixel, as a sum of a row and a column term
     scale = (a * xn[:1] + b * yn[:, :1]) + c
-    return depth * scale + np.float32(plane.d) * (depth > 0)
+    return depth * scale + np.float32(plane.d) * (depth > 0).view(np.uint8)
