@@ -94,18 +94,16 @@ def _region(
 ) -> Region:
     x, y, w, hh = box
     sl = (slice(y, y + hh), slice(x, x + w))
-    m = mask  # the region's mask inside its box
-    z = depth[sl]
-    valid = m & (z > 0)
-    zs = z[valid]
+    m = mask  # the region's mask inside its box: pixels above the table, so all with depth
+    zs = depth[sl][m]
     if len(zs):
         xn, yn = rays(depth.shape[0], depth.shape[1], intr)
         centroid = [
-            float(np.dot(xn[sl][valid], zs)) / len(zs),
-            float(np.dot(yn[sl][valid], zs)) / len(zs),
+            float(np.dot(xn[sl][m], zs)) / len(zs),
+            float(np.dot(yn[sl][m], zs)) / len(zs),
             float(np.float32(float(np.add.reduce(zs)) / len(zs))),  # zs.mean() without its overhead
         ]
-        top = float(np.maximum.reduce(h[sl][valid]))
+        top = float(np.maximum.reduce(h[sl][m]))
     else:
         centroid, top = [0.0, 0.0, 0.0], 0.0
     patch = cv2.resize(grey[sl], (PATCH, PATCH), interpolation=cv2.INTER_AREA)
