@@ -6,6 +6,10 @@ region, find the hand as the largest skin region (``skin``), and cut the hand an
 discontinuity out of the above-plane mask before splitting it into connected regions. Only the
 hand blob is removed, never all skin-coloured pixels, so reddish objects survive; the
 discontinuity cut separates an object from an arm in front of it.
+
+For speed the later steps work inside windows: the cuts and the skin rule inside the bounding
+box of the pixels above the table, labelling inside the bounding box of each mask. The output is
+the same as over whole images.
 """
 
 from __future__ import annotations
@@ -254,8 +258,7 @@ def segment(
     """Segment one frame; ``depth_m`` is float32 metres with 0 for no return."""
     if not (depth_m > 0).any():
         return Segmentation(status="no_depth")
-    height, width = depth_m.shape
-    scale = _scale(width)
+    scale = _scale(depth_m.shape[1])
     grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
     depth = fill_holes(depth_m, grey, radius=params.fill_radius)
     plane = fit_plane(sample_points(depth, intr, params.stride * scale), threshold=params.plane_threshold)
