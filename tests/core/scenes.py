@@ -51,6 +51,48 @@ def table_scene(seed: int = 0) -> tuple[np.ndarray, np.ndarray, dict[str, list[i
     return bgr, depth, boxes
 
 
+def blocks_scene(
+    blocks: list[tuple[float, float, float, float, float, float]], seed: int = 0, noise: float = 0.001
+) -> tuple[np.ndarray, np.ndarray, list[list[int]]]:
+    """Ray-cast boxes standing on a table 0.8 m from a camera tilted down 40 degrees.
+
+    A block is (x, y, half width, half depth, bottom, top) in metres in table coordinates
+    (x right, y away from the camera, z up; origin under the image centre), so its visible side
+    faces are rendered as a sensor sees them. Returns (bgr, depth metres with Gaussian noise,
+    each block's visible box).
+    """
+    rng = np.random.default_rng(seed)
+    n = tilted_normal()
+    up, right = n, np.array([1.0, 0.0, 0.0])  # the camera is on the plane's positive side
+    axes = np.stack([right, np.cross(up, right), up], axis=1)  # table axes in camera coordinates
+    origin = np.array([0.0, 0.0, 0.8 / np.cos(np.radians(40.0))])  # the optical axis meets the table
+    h, w = 240, 320
+    xn = (np.arange(w) - QVGA.cx) / QVGA.fx
+    yn = (np.arange(h) - QVGA.cy) / QVGA.fy
+    rays = np.stack(np.broadcast_arrays(xn[None, :], yn[:, None], np.ones((h, w))), axis=-1)
+    o, d = -origin @ axes, rays @ axes  # the camera and its rays (unit depth) in table coordinates
+    depth = plane_depth(n, 0.8).astype(np.float64)
+    hit = np.full((h, w), -1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for i, (bx, by, hx, hy, z0, z1) in enumerate(blocks):
+            lo, hi = np.array([bx - hx, by - hy, z0]), np.array([bx + hx, by + hy, z1])
+            t0, t1 = (lo - o) / d, (hi - o) / d
+            near = np.minimum(t0, t1).max(axis=-1)
+            far = np.maximum(t0, t1).min(axis=-1)
+            front = (near <= far) & (near > 0) & (near < depth)
+            depth[front], hit[front] = near[front], i
+    bgr = np.clip(rng.normal(110, 8, (h, w, 3)), 0, 255).astype(np.uint8)
+    boxes = []
+    for i in range(len(blocks)):
+        ys, xs = np.nonzero(hit == i)
+        bgr[ys, xs] = (60 + 80 * i, 200 - 60 * i, 90)
+        boxes.append(
+            [int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1)]
+        )
+    depth += rng.normal(0.0, noise, depth.shape)
+    return bgr, depth.astype(np.float32), boxes
+
+
 def qvga_frame(seq: int, bgr: np.ndarray, depth_mm: np.ndarray, stamp_ns: int = 1) -> Frame:
     """A bgr8 Frame with the QVGA intrinsics and depth in millimetres."""
     return make_frame(

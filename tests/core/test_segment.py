@@ -3,7 +3,7 @@ import dataclasses
 import numpy as np
 
 from procmem.core.segment import SegmentParams, segment, segment_frame
-from tests.core.scenes import QVGA, qvga_frame, table_scene
+from tests.core.scenes import QVGA, blocks_scene, qvga_frame, table_scene
 from tests.validate import validate_message
 
 
@@ -28,6 +28,22 @@ def test_objects_and_hand_of_a_known_scene_with_holes():
     assert seg.hand is not None and _iou(seg.hand.box, boxes["hand"]) > 0.9
     assert 0.05 < left.height < 0.2 and left.patch.shape == (32, 32)
     assert abs(left.centroid[2] - depth[100:150, 60:100][depth[100:150, 60:100] > 0].mean()) < 0.01
+
+
+def test_a_slab_lying_on_a_wider_dish_is_its_own_hypothesis():
+    # bread on a dish: its visible front face rises 2.2 cm over a few pixels, under the height step
+    dish = (0.0, 0.0, 0.08, 0.08, 0.0, 0.018)
+    slab = (0.01, -0.01, 0.045, 0.04, 0.018, 0.04)
+    bgr, depth, (dish_box, slab_box) = blocks_scene([dish, slab])
+    msg, _ = segment_frame(qvga_frame(0, bgr, depth * 1000))
+    assert len(msg.objects) == 2
+    plate, bread = msg.objects  # largest first
+    assert _iou(plate.box, dish_box) > 0.9 and _iou(bread.box, slab_box) > 0.9
+    assert bread.height > 0.035 and plate.height < 0.03
+    # lifted off, the dish is one hypothesis with the same box
+    bgr, depth, _ = blocks_scene([dish])
+    alone = segment_frame(qvga_frame(0, bgr, depth * 1000))[0].objects
+    assert len(alone) == 1 and alone[0].box == plate.box and alone[0].area > plate.area + bread.area
 
 
 def test_bad_frames_get_a_status_not_an_exception():

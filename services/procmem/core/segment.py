@@ -3,7 +3,8 @@
 Steps: fill depth holes (joint bilateral, ``depth``), fit the table plane on every 8th pixel
 (every 16th at 640x480, ``plane``), keep pixels standing above the plane inside the table's image
 region, find the hand as the largest skin region (``skin``), and cut the hand and every depth
-discontinuity out of the above-plane mask before splitting it into connected regions. Only the
+discontinuity out of the above-plane mask before splitting it into connected regions (what
+lies on a plate, bread on a dish, is split from it by height, ``_split_plates``). Only the
 hand blob is removed, never all skin-coloured pixels, so reddish objects survive; the
 discontinuity cut separates an object from an arm in front of it.
 """
@@ -41,6 +42,7 @@ class SegmentParams:
     floating: float = 0.04
     hand_length: float = 0.13
     step: float = 0.012
+    plate: float = 0.03
 
 
 @dataclass(frozen=True, slots=True)
@@ -198,6 +200,52 @@ def _nested_groups(
     return groups
 
 
+def _split_plates(
+    labels: np.ndarray, stats: np.ndarray, ks: list[int], h: np.ndarray, params: SegmentParams, min_area: int
+) -> np.ndarray:
+    """Give what lies on a plate (bread on a dish) its own label; returns the stats, one row added
+    per split (``labels`` is relabelled in place).
+
+    Something thin lying on a plate meets it in a visible side face whose height rises over a
+    few pixels, so no single height step cuts it. A region counts as a plate carrying something
+    when at least half of it is a flat surface (within ``step / 2``) at most ``plate`` metres above
+    the table and ``min_area`` of it rises ``step`` above that surface; what stands more than
+    ``step / 2`` above the surface (opened 3x3 against noise) is then one region, even where the
+    hand splits it in pieces, and the plate keeps the rest.
+    """
+    band = params.step / 2
+    rows = [stats]
+    for k in ks:
+        x, y, w, hh, area = stats[k, :5]
+        if area < 2 * min_area:  # half of it flat and min_area above
+            continue
+        sl = (slice(y, y + hh), slice(x, x + w))
+        own = labels[sl] == k
+        hk = h[sl][own]
+        low = hk[hk <= params.plate]
+        if 2 * len(low) < len(hk):
+            continue
+        base = float(np.median(low))
+        if 2 * np.count_nonzero(np.abs(hk - base) <= band) < len(hk):
+            continue
+        if np.count_nonzero(hk > base + params.step) < min_area:
+            continue
+        above = own & (h[sl] > base + band)
+        on = cv2.morphologyEx(above.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
+        if np.count_nonzero(on) < min_area:
+            continue
+        window = labels[sl]
+        window[above] = 0  # what the opening removed belongs to neither
+        window[on] = sum(len(r) for r in rows)
+        parts = []
+        for m in (own & ~above, on):
+            ys, xs = np.nonzero(m)
+            parts.append([x + xs.min(), y + ys.min(), np.ptp(xs) + 1, np.ptp(ys) + 1, len(xs)])
+        stats[k] = parts[0]
+        rows.append(np.array(parts[1:], stats.dtype))
+    return np.vstack(rows) if len(rows) > 1 else stats
+
+
 def segment(
     bgr: np.ndarray,
     depth_m: np.ndarray,
@@ -235,6 +283,8 @@ def segment(
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=4)
     arm = _arm_labels(labels, stats, ring, h, params.floating)
+    ks = [k for k in range(1, n) if k not in arm]
+    stats = _split_plates(labels, stats, ks, h, params, params.min_area * scale * scale)
     order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if k not in arm]
     objects = []
     for group in _nested_groups(stats, order, labels, h):
