@@ -39,7 +39,8 @@ def test_a_slab_lying_on_a_wider_dish_is_its_own_hypothesis():
     assert len(msg.objects) == 2
     plate, bread = msg.objects  # largest first
     assert _iou(plate.box, dish_box) > 0.9 and _iou(bread.box, slab_box) > 0.9
-    assert bread.height > 0.035 and plate.height < 0.03
+    # heights: the dish above the table, the slab above the dish (its own 2.2 cm)
+    assert 0.015 < plate.height < 0.025 and 0.018 < bread.height < 0.03
     # lifted off, the dish is one hypothesis with the same box
     bgr, depth, _ = blocks_scene([dish])
     alone = segment_frame(qvga_frame(0, bgr, depth * 1000))[0].objects

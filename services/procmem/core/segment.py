@@ -85,7 +85,9 @@ def _region(
     h: np.ndarray,
     grey: np.ndarray,
     intr: Intrinsics,
+    base: float = 0.0,
 ) -> Region:
+    """``base``: the height of the surface the region rests on (0 for the table, a plate's top)."""
     x, y, w, hh = box
     sl = (slice(y, y + hh), slice(x, x + w))
     m = mask  # the region's mask inside its box
@@ -99,7 +101,7 @@ def _region(
             float(np.dot(yn[sl][valid], zs)) / len(zs),
             float(zs.mean()),
         ]
-        top = float(h[sl][valid].max())
+        top = float(h[sl][valid].max()) - base
     else:
         centroid, top = [0.0, 0.0, 0.0], 0.0
     patch = cv2.resize(grey[sl], (PATCH, PATCH), interpolation=cv2.INTER_AREA)
@@ -202,19 +204,21 @@ def _nested_groups(
 
 def _split_plates(
     labels: np.ndarray, stats: np.ndarray, ks: list[int], h: np.ndarray, params: SegmentParams, min_area: int
-) -> np.ndarray:
+) -> tuple[np.ndarray, dict[int, float]]:
     """Give what lies on a plate (bread on a dish) its own label; returns the stats, one row added
-    per split (``labels`` is relabelled in place).
+    per split (``labels`` is relabelled in place), and each new label's plate height.
 
     Something thin lying on a plate meets it in a visible side face whose height rises over a
     few pixels, so no single height step cuts it. A region counts as a plate carrying something
     when at least half of it is a flat surface (within ``step / 2``) at most ``plate`` metres above
     the table and ``min_area`` of it rises ``step`` above that surface; what stands more than
     ``step / 2`` above the surface (opened 3x3 against noise) is then one region, even where the
-    hand splits it in pieces, and the plate keeps the rest.
+    hand splits it in pieces, and the plate keeps the rest. Its height is then measured from the
+    plate's surface: bread on a dish is as tall as bread on the table.
     """
     band = params.step / 2
     rows = [stats]
+    bases: dict[int, float] = {}
     for k in ks:
         x, y, w, hh, area = stats[k, :5]
         if area < 2 * min_area:  # half of it flat and min_area above
@@ -236,14 +240,16 @@ def _split_plates(
             continue
         window = labels[sl]
         window[above] = 0  # what the opening removed belongs to neither
-        window[on] = sum(len(r) for r in rows)
+        label = sum(len(r) for r in rows)
+        window[on] = label
+        bases[label] = base
         parts = []
         for m in (own & ~above, on):
             ys, xs = np.nonzero(m)
             parts.append([x + xs.min(), y + ys.min(), np.ptp(xs) + 1, np.ptp(ys) + 1, len(xs)])
         stats[k] = parts[0]
         rows.append(np.array(parts[1:], stats.dtype))
-    return np.vstack(rows) if len(rows) > 1 else stats
+    return (np.vstack(rows) if len(rows) > 1 else stats), bases
 
 
 def segment(
@@ -284,7 +290,7 @@ def segment(
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=4)
     arm = _arm_labels(labels, stats, ring, h, params.floating)
     ks = [k for k in range(1, n) if k not in arm]
-    stats = _split_plates(labels, stats, ks, h, params, params.min_area * scale * scale)
+    stats, bases = _split_plates(labels, stats, ks, h, params, params.min_area * scale * scale)
     order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if k not in arm]
     objects = []
     for group in _nested_groups(stats, order, labels, h):
@@ -295,9 +301,9 @@ def segment(
             continue
         window = labels[y0:y1, x0:x1]
         local = window == group[0] if len(group) == 1 else np.isin(window, group)
-        objects.append(
-            _region(local, [int(x0), int(y0), int(x1 - x0), int(y1 - y0)], area, depth, h, grey, intr)
-        )
+        box = [int(x0), int(y0), int(x1 - x0), int(y1 - y0)]
+        base = bases.get(int(group[0]), 0.0)
+        objects.append(_region(local, box, area, depth, h, grey, intr, base))
     objects.sort(key=lambda r: -r.area)
     return Segmentation(status="ok", plane=plane, objects=objects, hand=hand, above=above, heights=h)
 
