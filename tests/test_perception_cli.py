@@ -44,7 +44,14 @@ def test_train_then_eval_perception_on_a_sim_recording(sim_recording: Path, tmp_
     assert np.asarray(r["action_confusion"]).sum() == r["frames"]
     assert np.asarray(r["object_confusion"]).sum() == r["counts"]["matched"]
     # on its own training frames the classifiers must fit: a check that labels line up
-    assert r["object_accuracy"] > 0.9 and r["unoccluded_recall"] > 0.8
+    assert r["object_accuracy"] > 0.9 and r["unoccluded_recall"] > 0.8 and r["action_accuracy"] > 0.9
+    # training is deterministic: the same recordings give the same arrays
+    again = tmp_path / "again.npz"
+    done = procmem("train", "--recordings", str(sim_recording), "--out", str(again), "--action-trees", "100")
+    assert done.returncode == 0, done.stderr
+    with np.load(model) as a, np.load(again) as b:
+        assert sorted(a.files) == sorted(b.files) and "actions_threshold" in a.files
+        assert all(np.array_equal(a[k], b[k]) for k in a.files)
     for k in ("hypothesis_recall", "hypothesis_precision", "action_accuracy", "target_accuracy"):
         assert 0.0 <= r[k] <= 1.0
     text = procmem("eval", "perception", "--recordings", str(sim_recording), "--model", str(model))

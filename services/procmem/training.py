@@ -3,7 +3,8 @@
 Object samples are the hypotheses matched to a ground-truth object at IoU >= 0.5 (one-to-one),
 labelled with that object's class. Action samples are the frames with a hand hypothesis,
 labelled with the truth's action, their features computed exactly as recognition computes them
-(same tracker, same target selection, the trained object classifier's label of the target).
+(same tracker, same target selection, the target's class as the tracker accumulates it from the
+trained object classifier's scores).
 """
 
 from __future__ import annotations
@@ -16,8 +17,7 @@ import numpy as np
 
 from procmem import messages
 from procmem.core.actions import ActionTracker
-from procmem.core.classifiers import LinearOvR
-from procmem.core.descriptors import DIM
+from procmem.core.classifiers import Forest, LinearOvR
 from procmem.core.matching import match_boxes
 from procmem.core.recognizer import OBJECT_DIM, PerceptionModel, frame_features, object_features
 from procmem.core.segment import SegmentParams, segment_frame
@@ -25,8 +25,9 @@ from procmem.perception_data import labelled_frames
 
 OBJECT_C = 0.1
 """Object SVM regularisation: held-out object accuracy 0.92 (0.91 at C = 1, 0.87 at C = 10)."""
-ACTION_C = 0.1
-"""Action SVM regularisation: within 0.03 of the best of 0.03, 0.1 and 0.3 on every set measured."""
+ACTION_TREES = 100
+"""Trees of the action forest: held-out action accuracy 0.79 (0.78 with 50, 0.80 with 300 at 3x
+the size and time); leaves of at least 3 frames (0.79 at 5, 0.78 at 10)."""
 Segmented = list[tuple[messages.Hypotheses, messages.GroundTruth]]
 
 
@@ -80,12 +81,12 @@ def _counts(y: np.ndarray) -> dict[str, int]:
 
 
 def train(
-    streams: list[Segmented], *, object_c: float = OBJECT_C, action_c: float = ACTION_C
+    streams: list[Segmented], *, object_c: float = OBJECT_C, action_trees: int = ACTION_TREES
 ) -> tuple[PerceptionModel, TrainReport]:
-    """Both classifiers from segmented recordings."""
+    """Both classifiers from segmented recordings; deterministic (seeded forest, one thread)."""
     X, y = object_samples(streams)
     objects = LinearOvR(C=object_c).fit(X, y)
     A, a = action_samples(objects, streams)
-    actions = LinearOvR(C=action_c, scale_from=DIM).fit(A, a)
+    actions = Forest(n_estimators=action_trees).fit(A, a)
     report = TrainReport(len(streams), sum(len(s) for s in streams), _counts(y), _counts(a))
     return PerceptionModel(objects=objects, actions=actions), report

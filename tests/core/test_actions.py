@@ -1,7 +1,7 @@
 import numpy as np
 
 from procmem import messages
-from procmem.core.actions import EXTRA, ActionTracker, box_overlap, select_target
+from procmem.core.actions import EXTRA, LONG, RAW, ActionTracker, box_overlap, metric_size, select_target
 
 PATCH = bytes(1024)
 PLANE = [0.0, -1.0, 0.0, 0.5]  # table 0.5 m below the camera; "up" is -y
@@ -68,6 +68,18 @@ def test_velocity_is_over_the_window_before_the_frame():
     assert v is not None and np.allclose(v, [0.1, 0.0, 0.0])
 
 
+def test_long_window_keeps_a_lift_after_the_hand_comes_to_rest():
+    tracker = ActionTracker()
+    ups = [0.30, 0.30, 0.27, 0.24, 0.21, 0.21, 0.21, 0.21]  # camera y: the hand rises 9 cm, then rests
+    feats = [tracker.features(frame(i, [0.0, y, 1.0]), None) for i, y in enumerate(ups)]
+    last = feats[-1]
+    assert last is not None and last.shape == (EXTRA,) and last[0] == 0.0  # still now
+    long = last[RAW:]
+    assert abs(long[0] - 0.09) < 1e-9 and abs(long[1] - 0.09) < 1e-9 and long[2] == 0.0  # risen 9 cm
+    assert abs(long[3] - 0.3) < 1e-9 and long[5] == 0.0  # peak 3 cm per 0.1 s; still over the last 3
+    assert abs(long[-1] - len(ups) / LONG) < 1e-9
+
+
 def test_a_held_object_stays_the_target_when_another_comes_nearer():
     tracker = ActionTracker()
     held = hyp([100, 100, 20, 20], [0.02, 0.3, 1.0])
@@ -80,3 +92,28 @@ def test_a_held_object_stays_the_target_when_another_comes_nearer():
     second = frame(1, [0.10, 0.3, 1.0], [other, carried])
     assert select_target(second.hand, second.objects, tracker.velocity(second)) == 0  # by look-ahead alone
     assert tracker.choose_target(second) == 1
+
+
+def test_a_big_object_counts_as_held_and_keeps_its_label_while_it_merges():
+    tracker = ActionTracker()
+    pot = messages.Hypothesis(
+        box=[100, 100, 60, 60], area=3600, centroid=[0.12, 0.3, 1.0], height=0.15, angle=0.0, patch=PATCH
+    )
+    assert metric_size(pot, 320) > 0.2  # 60 px at 1 m: 21 cm, so held 12 cm from its centroid
+    other = hyp([250, 100, 20, 20], [0.40, 0.3, 1.0])
+    pot_score, toaster_score = np.array([2.0, -1.0]), np.array([-1.0, 1.0])
+    for seq in range(3):  # the hand holds the pot still: the pot is recognised
+        f = frame(seq, [0.0, 0.3, 1.0], [pot, other])
+        assert tracker.choose_target(f) == 0
+        assert tracker.target_label(pot_score) == 0
+        tracker.features(f, 0)
+    # the pot merges with what it is tilted over: a blob 10 cm away, classified as the other class
+    merged = hyp([100, 100, 90, 60], [0.22, 0.3, 1.0])
+    f = frame(3, [0.0, 0.3, 1.0], [merged, other])
+    assert tracker.choose_target(f) == 0
+    assert tracker.target_label(toaster_score) == 0  # 3 frames of pot outvote one of toaster
+    tracker.features(f, 0)
+    # released: the hand leaves fast for the other object, whose label starts afresh
+    f = frame(4, [0.30, 0.3, 1.0], [merged, other])
+    assert tracker.choose_target(f) == 1
+    assert tracker.target_label(toaster_score) == 1

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from procmem.core.classifiers import LinearOvR
+from procmem.core.classifiers import Forest, LinearOvR
 
 
 def _blobs(n=60, seed=0):
@@ -50,3 +50,32 @@ def test_rejects_one_class_and_mismatched_arrays():
     arrays["m_classes"] = arrays["m_classes"][:2]
     with pytest.raises(ValueError, match="weights"):
         LinearOvR.from_arrays(arrays, "m")
+
+
+def test_forest_from_arrays_matches_sklearn_and_is_deterministic():
+    from sklearn.ensemble import RandomForestClassifier
+
+    X, y = _blobs()
+    X = np.hstack([X, np.random.default_rng(2).normal(0, 1, (len(X), 3))])  # 3 noise columns
+    model = Forest(n_estimators=20).fit(X, y)
+    Xt, yt = _blobs(seed=1)
+    Xt = np.hstack([Xt, np.zeros((len(Xt), 3))])
+    assert (model.predict(Xt) == yt).mean() > 0.95
+    ref = RandomForestClassifier(n_estimators=20, min_samples_leaf=3, random_state=0).fit(X, y)
+    assert np.allclose(model.decision_function(Xt), ref.predict_proba(Xt), atol=1e-6)
+    again = Forest.from_arrays(model.to_arrays("m"), "m")
+    assert np.array_equal(again.decision_function(Xt), model.decision_function(Xt))
+    refit = Forest(n_estimators=20).fit(X, y).to_arrays("m")
+    assert all(np.array_equal(v, refit[k]) for k, v in model.to_arrays("m").items())
+
+
+def test_forest_rejects_one_class_and_broken_arrays():
+    with pytest.raises(ValueError, match="2 classes"):
+        Forest().fit(np.zeros((3, 2)), np.array(["a"] * 3))
+    arrays = Forest(n_estimators=3).fit(*_blobs()).to_arrays("m")
+    short = {**arrays, "m_threshold": arrays["m_threshold"][:-1]}
+    with pytest.raises(ValueError, match="node arrays"):
+        Forest.from_arrays(short, "m")
+    dangling = {**arrays, "m_left": arrays["m_left"] + len(arrays["m_left"])}
+    with pytest.raises(ValueError, match="out of range"):
+        Forest.from_arrays(dangling, "m")

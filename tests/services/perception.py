@@ -12,7 +12,7 @@ import numpy as np
 
 from procmem import codec, keys, messages
 from procmem.bus import Bus, BusConfig, wait_for
-from procmem.core.classifiers import LinearOvR
+from procmem.core.classifiers import Forest, LinearOvR
 from procmem.core.recognizer import PerceptionModel, action_dim, object_features
 from tests.conftest import procmem_cmd
 from tests.core.scenes import qvga_frame, table_scene
@@ -44,8 +44,8 @@ def tiny_model() -> PerceptionModel:
     objects = LinearOvR().fit(np.vstack(feats), np.array(labels))
     rng = np.random.default_rng(0)
     X = rng.normal(0, 1, (80, action_dim(2)))
-    y = np.where(X[:, 128] > 0, "move", "idle")
-    return PerceptionModel(objects=objects, actions=LinearOvR().fit(X, y))
+    y = np.where(X[:, 0] > 0, "move", "idle")
+    return PerceptionModel(objects=objects, actions=Forest(n_estimators=5).fit(X, y))
 
 
 def _round_trip(bus: Bus, key: str) -> None:

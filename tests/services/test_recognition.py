@@ -46,6 +46,8 @@ def test_model_round_trip_and_clear_errors(tmp_path):
     loaded = load_model(path)
     X = np.random.default_rng(0).normal(0, 1, (3, model.objects.coef_.shape[1]))
     assert np.array_equal(loaded.objects.decision_function(X), model.objects.decision_function(X))
+    A = np.random.default_rng(1).normal(0, 1, (3, model.actions.n_features_in_))
+    assert np.array_equal(loaded.actions.decision_function(A), model.actions.decision_function(A))
     with pytest.raises(ModelError, match="does not exist"):
         load_model(tmp_path / "missing.npz")
     (tmp_path / "bad.npz").write_bytes(b"not a zip")

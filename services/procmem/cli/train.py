@@ -6,9 +6,11 @@ Examples::
     procmem train --recordings '/tmp/sim/random-*.mcap' --out model.npz --json
 
 Every frame is segmented as the segmentation service does it; hypotheses matched to a truth
-object (IoU >= 0.5) train the object SVMs, and every frame with a hand trains the action SVMs
-(the actions and idle). The model file is plain arrays (npz): weights, biases, class names and
-the feature version; ``procmem run recognition --model FILE`` uses it.
+object (IoU >= 0.5) train the object SVMs, and every frame with a hand trains the action random
+forest (the actions and idle). Training is deterministic (seeded, one thread): the same
+recordings give the same file. The model file is plain arrays (npz): SVM weights and biases,
+the forest's nodes, class names and the feature version; ``procmem run recognition --model
+FILE`` uses it.
 """
 
 from __future__ import annotations
@@ -28,7 +30,9 @@ def register(sub: Any) -> None:
     p.add_argument("--recordings", required=True, metavar="GLOB", help="sim recordings (quote the glob)")
     p.add_argument("--out", required=True, metavar="NPZ", help="model file to write")
     p.add_argument("--object-c", type=float, default=0.1, help="SVM C of the object classifier (default 0.1)")
-    p.add_argument("--action-c", type=float, default=0.1, help="SVM C of the action classifier (default 0.1)")
+    p.add_argument(
+        "--action-trees", type=int, default=100, help="trees of the action random forest (default 100)"
+    )
     p.add_argument("--json", action="store_true", help="print the sample counts as JSON")
     p.set_defaults(func=run)
 
@@ -43,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
 
     streams = [segment_recording(p) for p in recording_paths(args.recordings)]
     try:
-        model, report = train(streams, object_c=args.object_c, action_c=args.action_c)
+        model, report = train(streams, object_c=args.object_c, action_trees=args.action_trees)
     except ValueError as exc:
         raise ProcmemError(f"cannot train from {args.recordings}: {exc}") from None
     save_model(model, args.out)

@@ -1,14 +1,17 @@
 """Action features of the hand, per stream, and the object it acts on.
 
 The paper appends the hand's speed (centre displacement between consecutive frames) to the
-hand's SIFT descriptor. ``ActionTracker`` keeps the few past frames of one stream needed for
-that and for what else measurably helps (each was kept because it raised held-out action
-accuracy): the vertical velocity along the table normal, both over a short window, the hand's
-height, and for the object it acts on: distance and approach rate, the object's own speed and
-its speed relative to the hand (near zero while carried), its lift and height change, and its
-change of tilt (major-axis angle). Speeds are also given as radial-basis bumps so a linear SVM
-can tell "still" from "slow" from "fast", and all pairwise products are appended. The tracker
-forgets its history when seq goes backwards.
+hand's SIFT descriptor. ``ActionTracker`` keeps the past second of one stream and gives the
+hand's speed and what else measurably helps: its vertical velocity along the table normal, both
+also over a 5-frame window, its height; for the object it acts on: distance and approach rate,
+the object's own speed and its speed relative to the hand (near zero while carried), its lift
+and height change, its change of tilt (major-axis angle), its box overlap with the hand; and over
+the past second, the hand's rise and fall, its peak and lowest speeds and net displacement and
+the object's rise and fall (a carry that has come to rest still shows its lift). The hand's
+SIFT is left out: a random forest on these reached 0.82 held-out action accuracy, 0.81 with it.
+
+The tracker also follows the acted-on object (``choose_target``) and accumulates its class
+scores (``target_label``) while it follows it. It forgets its history when seq goes backwards.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import numpy as np
 
 from procmem import messages
 
-FEATURE_VERSION = 1
+FEATURE_VERSION = 2
 """Bumped whenever the action or object feature layout changes; models record it."""
 WINDOW = 5
 """Frames over which the windowed velocities and changes are taken."""
@@ -28,26 +31,21 @@ DEFAULT_DT = 1.0 / 30.0
 LOOKAHEAD = 0.3
 """Seconds ahead at which the hand's position picks the object it reaches for."""
 HOLD_DISTANCE = 0.10
-"""Hand-object centroid distance (m) within which the object counts as held or touched."""
+"""Hand-object centroid distance (m), plus a quarter of the object's size, within which the
+object counts as held or touched (a watering pot's centroid is 12 cm from the hand holding it)."""
+HOLD_SIZE = 0.25
+QVGA_FOCAL = 285.17
+"""The sim camera's focal length at 320x240 (PrimeSense Carmine); the unit of ``metric_size``."""
 FOLLOW_DISTANCE = 0.05
 """How far (m) a held object's centroid may be from where it was, or was carried to, a frame later."""
 
-BUMPS: tuple[tuple[int, np.ndarray], ...] = (
-    (2, np.arange(0.0, 0.61, 0.1)),  # windowed hand speed, m/s
-    (3, np.arange(-0.4, 0.41, 0.1)),  # windowed vertical velocity, m/s
-    (6, np.arange(-0.5, 0.51, 0.1)),  # approach rate to the object, m/s
-    (8, np.arange(0.0, 0.51, 0.1)),  # object speed relative to the hand, m/s
-    (12, np.arange(0.0, 41.0, 5.0)),  # object tilt change over the window, degrees
-    (4, np.arange(0.0, 0.31, 0.05)),  # hand height above the table, m
-    (5, np.arange(0.0, 0.41, 0.05)),  # hand-object distance, m
-)
-"""(index into the raw kinematics, bump centres) expanded into radial-basis features."""
+LONG = 10
+"""Frames of history for the long-window features (1 s at 10 fps): a carry's lift, a reach's
+peak speed, a put-down's descent stay visible after the hand has come to rest."""
 RAW = 15
-PAIRS = np.triu_indices(RAW)
-"""Products of every pair of raw kinematics (and squares): "fast and carried" is move, "fast and
-empty-handed" a reach; with them the linear SVM's held-out accuracy rose from 0.71 to 0.78."""
-EXTRA = RAW + sum(len(c) for _, c in BUMPS) + len(PAIRS[0])
-"""Number of kinematic features after the SIFT descriptor (before the class one-hot)."""
+LONG_FEATURES = 10
+EXTRA = RAW + LONG_FEATURES
+"""Number of kinematic features (before the class one-hot)."""
 
 
 def box_overlap(a: list[int], b: list[int]) -> float:
@@ -79,6 +77,8 @@ class _Past:
     target_top: float
     target_angle: float
     distance: float
+    speed: float
+    hold: float
 
 
 def _above(point: list[float] | np.ndarray, plane: list[float] | None) -> float:
@@ -93,57 +93,79 @@ def _angle_change(a: float, b: float) -> float:
     return min(d, 180.0 - d)
 
 
-def _bumps(raw: np.ndarray) -> np.ndarray:
-    parts = []
-    for index, centres in BUMPS:
-        width = float(centres[1] - centres[0])
-        parts.append(np.exp(-0.5 * ((raw[index] - centres) / width) ** 2))
-    return np.concatenate(parts)
+def metric_size(h: messages.Hypothesis, image_width: int) -> float:
+    """sqrt(pixel area) at the region's depth in metres, with the sim camera's focal length."""
+    z = max(h.centroid[2], 0.05)
+    return float(np.sqrt(max(h.area, 1)) * z * (320.0 / max(image_width, 1)) / QVGA_FOCAL)
 
 
 class ActionTracker:
     """Per-stream history; ``features`` gives the kinematic part of one frame's action feature."""
 
     def __init__(self) -> None:
-        self._past: deque[_Past] = deque(maxlen=WINDOW)
+        self._past: deque[_Past] = deque(maxlen=LONG)
         self._last_seq = -1
+        self._continued = False
+        self._track: np.ndarray | None = None
 
     def reset(self) -> None:
         self._past.clear()
         self._last_seq = -1
+        self._continued = False
+        self._track = None
 
     def velocity(self, hyps: messages.Hypotheses) -> np.ndarray | None:
         """The hand's velocity over the window up to ``hyps`` (m/s), None without history."""
         hand = hyps.hand
         if hand is None or not self._past or hyps.seq <= self._last_seq:
             return None
-        first = self._past[0]
+        first = self._past[-min(WINDOW, len(self._past))]
         span = (hyps.stamp_ns - first.stamp_ns) * 1e-9
-        span = span if span > 0 else DEFAULT_DT * len(self._past)
+        span = span if span > 0 else DEFAULT_DT * min(WINDOW, len(self._past))
         return (np.asarray(hand.centroid, np.float64) - first.hand) / span
 
     def choose_target(self, hyps: messages.Hypotheses) -> int | None:
-        """The acted-on object: the one held in the previous frame if it is still there (it moved
-        with the hand, or stayed put), else ``select_target`` with the hand's velocity.
+        """The acted-on object: the one held in the previous frame if one is where the hand
+        carried it, else ``select_target`` with the hand's velocity.
 
         Holding on to a held object keeps the target through a put-down next to (or a tilt over)
-        another object that comes nearer to the hand.
+        another object that comes nearer to the hand. Also decides whether the target continues
+        the previous frame's (for ``target_label``): while an object is held, whatever the hand
+        acts on is it (a carried object merges with what it passes); otherwise an object within
+        ``FOLLOW_DISTANCE`` of where the hand's motion carried the previous target (the same
+        object, when the hand moves slowly; measured: better than also accepting one that stayed
+        put while the hand sped past).
         """
         hand = hyps.hand
+        self._continued = False
         if hand is None or not hyps.objects:
             return None
         prev = self._past[-1] if self._past and hyps.seq > self._last_seq else None
-        if prev is not None and prev.target is not None and prev.distance <= HOLD_DISTANCE:
-            moved = np.asarray(hand.centroid) - prev.hand
-            centres = np.array([o.centroid for o in hyps.objects], np.float64)
-            gap = np.minimum(
-                np.linalg.norm(centres - prev.target, axis=1),
-                np.linalg.norm(centres - prev.target - moved, axis=1),
-            )
-            k = int(np.argmin(gap))
-            if gap[k] <= FOLLOW_DISTANCE:
-                return k
-        return select_target(hand, hyps.objects, self.velocity(hyps))
+        if prev is None or prev.target is None:
+            return select_target(hand, hyps.objects, self.velocity(hyps))
+        centres = np.array([o.centroid for o in hyps.objects], np.float64)
+        carried = np.linalg.norm(centres - prev.target - (np.asarray(hand.centroid) - prev.hand), axis=1)
+        held = prev.distance <= prev.hold
+        if held and carried.min() <= FOLLOW_DISTANCE:
+            self._continued = True
+            return int(np.argmin(carried))
+        k = select_target(hand, hyps.objects, self.velocity(hyps))
+        assert k is not None
+        self._continued = held or carried[k] <= FOLLOW_DISTANCE
+        return k
+
+    def target_label(self, scores: np.ndarray) -> int:
+        """The class of the target: argmax of its object scores summed over the frames since the
+        target stopped continuing the previous frame's (``choose_target``, called before).
+
+        A carried or tilted object seen next to the hand is often misclassified; the frames of
+        the approach, where it stands unoccluded on the table, outvote them."""
+        s = np.asarray(scores, np.float64)
+        if self._continued and self._track is not None and len(self._track) == len(s):
+            self._track = self._track + s
+        else:
+            self._track = s.copy()
+        return int(np.argmax(self._track))
 
     def features(self, hyps: messages.Hypotheses, target: int | None) -> np.ndarray | None:
         """EXTRA floats for the hand in ``hyps`` (None without a hand); advances the history."""
@@ -161,35 +183,59 @@ class ActionTracker:
         top = obj.height if obj is not None else 0.0
         angle = obj.angle if obj is not None else 0.0
         dist = float(np.linalg.norm(c - oc)) if oc is not None else 0.5
-        now = _Past(hyps.stamp_ns, c, up, oc, top, angle, dist)
-        prev = self._past[-1] if self._past else now
-        first = self._past[0] if self._past else now
+        prev = self._past[-1] if self._past else None
+        window = min(WINDOW, len(self._past))
+        first = self._past[-window] if self._past else None
 
-        def dt(old: _Past, frames: int) -> float:
-            span = (now.stamp_ns - old.stamp_ns) * 1e-9
+        def dt(old: _Past | None, frames: int) -> float:
+            span = (hyps.stamp_ns - old.stamp_ns) * 1e-9 if old is not None else 0.0
             return span if span > 0 else DEFAULT_DT * max(frames, 1)
 
-        dt1, dtw = dt(prev, 1), dt(first, len(self._past))
+        dt1, dtw = dt(prev, 1), dt(first, window)
+        speed = float(np.linalg.norm(c - prev.hand)) / dt1 if prev is not None else 0.0
+        hold = HOLD_DISTANCE + HOLD_SIZE * metric_size(obj, hyps.width) if obj is not None else 0.0
+        now = _Past(hyps.stamp_ns, c, up, oc, top, angle, dist, speed, hold)
+        prev, first = prev or now, first or now
         hand_v = (c - first.hand) / dtw
         obj_v = (oc - first.target) / dtw if oc is not None and first.target is not None else np.zeros(3)
-        raw = np.array(
-            [
-                float(np.linalg.norm(c - prev.hand)) / dt1,
-                (up - prev.hand_up) / dt1,
-                float(np.linalg.norm(hand_v)),
-                (up - first.hand_up) / dtw,
-                up,
-                dist,
-                (dist - first.distance) / dtw,
-                float(np.linalg.norm(obj_v)),
-                float(np.linalg.norm(obj_v - hand_v)),
-                top,
-                _above(oc, hyps.plane) - top / 2 if oc is not None else 0.0,
-                (top - first.target_top) / dtw,
-                _angle_change(angle, first.target_angle),
-                box_overlap(hand.box, obj.box) if obj is not None else 0.0,
-                1.0 if obj is not None else 0.0,
-            ]
-        )
+        raw = [
+            speed,
+            (up - prev.hand_up) / dt1,
+            float(np.linalg.norm(hand_v)),
+            (up - first.hand_up) / dtw,
+            up,
+            dist,
+            (dist - first.distance) / dtw,
+            float(np.linalg.norm(obj_v)),
+            float(np.linalg.norm(obj_v - hand_v)),
+            top,
+            _above(oc, hyps.plane) - top / 2 if oc is not None else 0.0,
+            (top - first.target_top) / dtw,
+            _angle_change(angle, first.target_angle),
+            box_overlap(hand.box, obj.box) if obj is not None else 0.0,
+            1.0 if obj is not None else 0.0,
+        ]
         self._past.append(now)
-        return np.concatenate([raw, _bumps(raw), np.outer(raw, raw)[PAIRS]])
+        return np.array(raw + self._long(), np.float64)
+
+    def _long(self) -> list[float]:
+        """Over the last ``LONG`` frames (this one included): the hand's rise since the window
+        began, since its lowest and its fall from its highest point; its peak speed over the
+        window and over the last 3 frames, its lowest speed over those 3, its net displacement;
+        the target's rise from its lowest top and fall from its highest; the window's fill."""
+        past = list(self._past)
+        ups = np.array([p.hand_up for p in past])
+        tops = np.array([p.target_top for p in past])
+        steps = np.array([p.speed for p in past[1:]] or [0.0])  # speeds within the window
+        return [
+            float(ups[-1] - ups[0]),
+            float(ups[-1] - ups.min()),
+            float(ups.max() - ups[-1]),
+            float(steps.max()),
+            float(steps[-3:].max()),
+            float(steps[-3:].min()),
+            float(np.linalg.norm(past[-1].hand - past[0].hand)),
+            float(tops[-1] - tops.min()),
+            float(tops.max() - tops[-1]),
+            len(past) / LONG,
+        ]

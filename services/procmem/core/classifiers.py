@@ -1,10 +1,11 @@
-"""One-vs-rest linear SVMs (the paper's Eq. 1-2), kept as plain arrays.
+"""The recognition classifiers, kept as plain arrays: one-vs-rest linear SVMs and a random forest.
 
-``fit`` trains M binary hinge-loss problems with liblinear (``LinearSVC``, class i against the
-rest) and keeps only ``coef_`` (M, d) and ``intercept_`` (M,); prediction is
-argmax(x W^T + b), which gives LinearSVC's labels without its per-call validation overhead.
-Columns from ``scale_from`` on are standardised (speeds and distances next to unit-length
-SIFT), with the mean and scale stored alongside the weights.
+``LinearOvR`` (objects; the paper's Eq. 1-2): ``fit`` trains M binary hinge-loss problems with
+liblinear (``LinearSVC``, class i against the rest) and keeps only ``coef_`` (M, d) and
+``intercept_`` (M,); prediction is argmax(x W^T + b), which gives LinearSVC's labels without its
+per-call validation overhead. Columns from ``scale_from`` on are standardised, with the mean and
+scale folded into the weights. ``Forest`` (actions): sklearn's random forest as node arrays,
+descended in numpy.
 """
 
 from __future__ import annotations
@@ -80,4 +81,110 @@ class LinearOvR:
         model.classes_ = np.asarray(arrays[f"{prefix}_classes"], dtype=str)
         if model.coef_.shape[0] != len(model.classes_) or model.intercept_.shape != (len(model.classes_),):
             raise ValueError(f"{prefix}: {model.coef_.shape} weights for {len(model.classes_)} classes")
+        return model
+
+
+class Forest:
+    """Random forest kept as plain arrays; ``decision_function`` is the mean leaf class
+    distribution (sklearn's ``predict_proba``), so the largest value is the predicted class.
+
+    ``fit`` grows sklearn's ``RandomForestClassifier`` (seeded, one thread) and keeps its trees as
+    concatenated node arrays; a leaf points to itself, so every tree is descended ``depth_``
+    times in one vectorised step per level. Trees threshold each feature where the classes
+    part, which suits kinematics whose telling range ("still" vs "slow") is a small part of
+    their spread; the linear SVMs, even on standardised radial-basis bumps, could not use it.
+    """
+
+    def __init__(self, *, n_estimators: int = 100, min_samples_leaf: int = 3, random_state: int = 0):
+        self.n_estimators = n_estimators
+        self.min_samples_leaf = min_samples_leaf
+        self.random_state = random_state
+
+    def fit(self, X: np.ndarray, y: np.ndarray) -> Forest:
+        from sklearn.ensemble import RandomForestClassifier
+
+        X = np.asarray(X, np.float64)
+        self.classes_ = np.unique(np.asarray(y))
+        if len(self.classes_) < 2:
+            raise ValueError(f"need at least 2 classes to train, got {list(self.classes_)}")
+        rf = RandomForestClassifier(
+            n_estimators=self.n_estimators,
+            min_samples_leaf=self.min_samples_leaf,
+            random_state=self.random_state,
+            n_jobs=1,
+        ).fit(X, y)
+        feature, threshold, left, right, value, roots = [], [], [], [], [], []
+        offset = 0
+        for est in rf.estimators_:
+            t = est.tree_
+            nodes = np.arange(t.node_count)
+            leaf = t.children_left < 0
+            roots.append(offset)
+            feature.append(np.where(leaf, 0, t.feature))
+            threshold.append(np.where(leaf, 0.0, t.threshold))
+            left.append(np.where(leaf, nodes, t.children_left) + offset)
+            right.append(np.where(leaf, nodes, t.children_right) + offset)
+            v = t.value[:, 0, :]
+            value.append(v / v.sum(axis=1, keepdims=True))
+            offset += t.node_count
+        self.feature_ = np.concatenate(feature).astype(np.int32)
+        self.threshold_ = np.concatenate(threshold)
+        self.left_ = np.concatenate(left).astype(np.int32)
+        self.right_ = np.concatenate(right).astype(np.int32)
+        self.value_ = np.concatenate(value).astype(np.float32).astype(np.float64)  # as saved
+        self.roots_ = np.asarray(roots, np.int32)
+        self.depth_ = max(est.tree_.max_depth for est in rf.estimators_)
+        self.n_features_in_ = X.shape[1]
+        return self
+
+    def decision_function(self, X: np.ndarray) -> np.ndarray:
+        """(n, M) fraction of the trees' training samples of each class in the reached leaves.
+
+        Every node's branch is decided at once for a row (one comparison over all nodes), then
+        each tree's path is ``depth_`` lookups; for one row (recognition) that is 0.2 ms."""
+        # sklearn compares float32 features with float64 thresholds; so does this
+        X = np.asarray(X, np.float64).astype(np.float32).astype(np.float64)
+        out = np.empty((len(X), len(self.classes_)))
+        for i, x in enumerate(X):
+            step = np.where(x[self.feature_] > self.threshold_, self.right_, self.left_)
+            node = self.roots_
+            for _ in range(self.depth_):
+                node = step[node]
+            out[i] = self.value_[node].mean(axis=0)
+        return out
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        return self.classes_[np.argmax(self.decision_function(X), axis=1)]
+
+    def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
+        """The node arrays, named ``<prefix>_feature`` etc. (class probabilities as float32)."""
+        return {
+            f"{prefix}_feature": self.feature_.astype(np.int16),
+            f"{prefix}_threshold": self.threshold_,
+            f"{prefix}_left": self.left_,
+            f"{prefix}_right": self.right_,
+            f"{prefix}_value": self.value_.astype(np.float32),
+            f"{prefix}_roots": self.roots_,
+            f"{prefix}_shape": np.asarray([self.depth_, self.n_features_in_]),
+            f"{prefix}_classes": np.asarray(self.classes_, dtype=str),
+        }
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], prefix: str) -> Forest:
+        model = cls()
+        model.feature_ = np.asarray(arrays[f"{prefix}_feature"], np.int32)
+        model.threshold_ = np.asarray(arrays[f"{prefix}_threshold"], np.float64)
+        model.left_ = np.asarray(arrays[f"{prefix}_left"], np.int32)
+        model.right_ = np.asarray(arrays[f"{prefix}_right"], np.int32)
+        model.value_ = np.asarray(arrays[f"{prefix}_value"], np.float64)
+        model.roots_ = np.asarray(arrays[f"{prefix}_roots"], np.int32)
+        model.depth_, model.n_features_in_ = (int(v) for v in arrays[f"{prefix}_shape"])
+        model.classes_ = np.asarray(arrays[f"{prefix}_classes"], dtype=str)
+        n = len(model.feature_)
+        sizes = {len(a) for a in (model.threshold_, model.left_, model.right_, model.value_)}
+        links = np.concatenate([model.left_, model.right_, model.roots_])
+        if sizes != {n} or model.value_.shape[1:] != (len(model.classes_),) or links.min(initial=0) < 0:
+            raise ValueError(f"{prefix}: node arrays do not fit {n} nodes and {len(model.classes_)} classes")
+        if links.max(initial=0) >= n or model.feature_.max(initial=0) >= model.n_features_in_:
+            raise ValueError(f"{prefix}: node links or features out of range")
         return model

@@ -1,10 +1,10 @@
 """Hypotheses -> Observation: object labels, the hand's action and the acted-on object.
 
 Objects: SIFT at the patch centre plus the hypothesis's height, size and aspect (as radial-basis
-bumps), one-vs-rest linear SVMs over the object classes. Action: the
-hand's SIFT, its kinematics from ``ActionTracker`` and the one-hot class of the object it acts
-on, one-vs-rest linear SVMs over the actions and idle. No hand means idle with no target.
-Per-stream state (the tracker) is keyed by ``frame_id``.
+bumps), one-vs-rest linear SVMs over the object classes. Action: the hand's kinematics from
+``ActionTracker`` and the one-hot class of the object it acts on (accumulated over the frames the
+tracker follows it, which also names that hypothesis), a random forest over the actions and
+idle. No hand means idle with no target. Per-stream state (the tracker) is keyed by ``frame_id``.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from procmem import messages
-from procmem.core.actions import EXTRA, FEATURE_VERSION, ActionTracker
-from procmem.core.classifiers import LinearOvR
+from procmem.core.actions import EXTRA, FEATURE_VERSION, ActionTracker, metric_size
+from procmem.core.classifiers import Forest, LinearOvR
 from procmem.core.descriptors import DIM, PATCH, sift_at_centre
 
 
@@ -24,7 +24,7 @@ class PerceptionModel:
     """The two classifiers and the feature layout they were trained on."""
 
     objects: LinearOvR
-    actions: LinearOvR
+    actions: Forest
     feature_version: int = FEATURE_VERSION
 
     def to_arrays(self) -> dict[str, np.ndarray]:
@@ -37,12 +37,10 @@ class PerceptionModel:
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray]) -> PerceptionModel:
         version = int(arrays["feature_version"])
-        model = cls(
-            LinearOvR.from_arrays(arrays, "objects"), LinearOvR.from_arrays(arrays, "actions"), version
-        )
         if version != FEATURE_VERSION:
             raise ValueError(f"feature version {version}, this code computes version {FEATURE_VERSION}")
-        n_obj, n_act = model.objects.coef_.shape[1], model.actions.coef_.shape[1]
+        model = cls(LinearOvR.from_arrays(arrays, "objects"), Forest.from_arrays(arrays, "actions"), version)
+        n_obj, n_act = model.objects.coef_.shape[1], model.actions.n_features_in_
         if n_obj != OBJECT_DIM or n_act != action_dim(len(model.objects.classes_)):
             raise ValueError(f"weights of {n_obj}/{n_act} features do not fit feature version {version}")
         return model
@@ -54,8 +52,6 @@ SIZE_CENTRES = np.arange(-3.5, -0.9, 0.25)
 """log of the box's metric size (sqrt(area) * depth / focal length at 320 px width)."""
 ASPECT_CENTRES = np.arange(-1.25, 1.3, 0.25)
 """log(box width / box height)."""
-QVGA_FOCAL = 285.17
-"""The sim camera's focal length at 320x240 (PrimeSense Carmine); the size feature's unit."""
 OBJECT_DIM = DIM + len(HEIGHT_CENTRES) + len(SIZE_CENTRES) + len(ASPECT_CENTRES)
 
 
@@ -74,8 +70,7 @@ def geometry(objects: list[messages.Hypothesis], image_width: int) -> np.ndarray
     if not objects:
         return np.zeros((0, OBJECT_DIM - DIM))
     height = np.array([o.height for o in objects])
-    z = np.array([max(o.centroid[2], 0.05) for o in objects])
-    size = np.sqrt([max(o.area, 1) for o in objects]) * z * (320.0 / max(image_width, 1)) / QVGA_FOCAL
+    size = np.array([metric_size(o, image_width) for o in objects])
     aspect = np.log([max(o.box[2], 1) / max(o.box[3], 1) for o in objects])
     return np.hstack(
         [rbf(height, HEIGHT_CENTRES), rbf(np.log(size), SIZE_CENTRES), rbf(aspect, ASPECT_CENTRES)]
@@ -92,23 +87,23 @@ def object_features(
 
 
 def action_dim(n_object_classes: int) -> int:
-    """Length of the action feature: hand SIFT, kinematics, target class one-hot."""
-    return DIM + EXTRA + n_object_classes
+    """Length of the action feature: kinematics, target class one-hot."""
+    return EXTRA + n_object_classes
 
 
 def patches(hyps: list[messages.Hypothesis]) -> np.ndarray:
     return np.frombuffer(b"".join(h.patch for h in hyps), np.uint8).reshape(-1, PATCH, PATCH)
 
 
-IDLE_MARGIN = 1.3
-"""An action is named only when its SVM decision value beats idle's by this much. The one-vs-rest
-SVMs, trained on few frames per action, call reaches and retractions grasp or tilt; with the
-margin the voted executions of held-out renders rose from exact 2/16 (edit 0.37) to 5/16 (0.60)."""
+IDLE_MARGIN = 0.1
+"""An action is named only when the forest's share of votes for it beats idle's by this much:
+voted executions exact 6/12 -> 7/12 on recordings/cue (edit 0.57 -> 0.61), 3/12 on
+recordings/train at 0, 0.1 and 0.2 (edit 0.645, 0.644, 0.623); frame accuracy falls slightly."""
 
 
 @dataclass(frozen=True, slots=True)
 class FrameFeatures:
-    """What recognition computes from one Hypotheses message, before the action SVM."""
+    """What recognition computes from one Hypotheses message, before the action classifier."""
 
     objects: np.ndarray
     object_scores: np.ndarray
@@ -122,8 +117,7 @@ def frame_features(
 ) -> FrameFeatures:
     """Object descriptors and labels, the target, and the action feature (None without a hand)."""
     hand = hyps.hand
-    desc = sift_at_centre(patches([*hyps.objects, *([hand] if hand is not None else [])]))
-    obj_desc = object_features(hyps.objects, hyps.width, desc[: len(hyps.objects)])
+    obj_desc = object_features(hyps.objects, hyps.width)
     scores = (
         model_objects.decision_function(obj_desc)
         if len(obj_desc)
@@ -131,13 +125,13 @@ def frame_features(
     )
     labels = [str(model_objects.classes_[k]) for k in np.argmax(scores, axis=1)] if len(obj_desc) else []
     target = tracker.choose_target(hyps)
+    onehot = np.zeros(len(model_objects.classes_))
+    if target is not None:
+        k = tracker.target_label(scores[target])
+        labels[target] = str(model_objects.classes_[k])
+        onehot[k] = 1.0
     kin = tracker.features(hyps, target)
-    action = None
-    if hand is not None and kin is not None:
-        onehot = np.zeros(len(model_objects.classes_))
-        if target is not None:
-            onehot[int(np.argmax(scores[target]))] = 1.0
-        action = np.concatenate([desc[-1], kin, onehot])
+    action = np.concatenate([kin, onehot]) if hand is not None and kin is not None else None
     return FrameFeatures(obj_desc, scores, labels, target, action)
 
 
@@ -151,8 +145,11 @@ class Recognizer:
     def observe(self, hyps: messages.Hypotheses) -> messages.Observation:
         tracker = self._trackers.setdefault(hyps.frame_id, ActionTracker())
         f = frame_features(self.model.objects, tracker, hyps)
+        classes = list(self.model.objects.classes_)
         objects = [
-            messages.ObjectLabel(label=label, score=float(f.object_scores[i].max()), box=list(h.box))
+            messages.ObjectLabel(
+                label=label, score=float(f.object_scores[i][classes.index(label)]), box=list(h.box)
+            )
             for i, (label, h) in enumerate(zip(f.object_labels, hyps.objects, strict=True))
         ]
         action, score, target = messages.IDLE, 0.0, None
