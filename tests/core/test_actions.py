@@ -117,3 +117,28 @@ def test_a_big_object_counts_as_held_and_keeps_its_label_while_it_merges():
     f = frame(4, [0.30, 0.3, 1.0], [merged, other])
     assert tracker.choose_target(f) == 1
     assert tracker.target_label(toaster_score) == 1
+
+
+def test_a_carried_object_stays_held_as_it_swings_away_but_a_touched_one_does_not():
+    def run(carry: bool) -> tuple[int | None, int]:
+        tracker = ActionTracker()
+        scores = np.array([2.0, -1.0])
+        lift = 0.03 if carry else 0.0  # the hand lifts the object 3 cm, or stays put
+        for seq, y in enumerate([0.3, 0.3 - lift]):  # 8 cm from the hand: held (hold 11.8 cm)
+            f = frame(seq, [0.0, y, 1.0], [hyp([100, 100, 20, 20], [0.08, y, 1.0])])
+            assert tracker.choose_target(f) == 0
+            tracker.target_label(scores)
+            tracker.features(f, 0)
+        # tilted: its centroid swings to 16 cm from the still hand
+        y = 0.3 - lift
+        swung = hyp([120, 90, 20, 20], [0.16, y, 1.0])
+        f = frame(2, [0.0, y, 1.0], [swung, hyp([250, 90, 20, 20], [0.40, y, 1.0])])
+        assert tracker.choose_target(f) == 0
+        tracker.target_label(-0.5 * scores)
+        tracker.features(f, 0)
+        # another object is now nearer to the hand than the swung one
+        f = frame(3, [0.0, y, 1.0], [hyp([60, 90, 20, 20], [-0.10, y, 1.0]), swung])
+        return tracker.choose_target(f), tracker.target_label(-0.5 * scores)
+
+    assert run(carry=True) == (1, 0)  # still held: the swung object, with the class of the carry
+    assert run(carry=False) == (0, 1)  # never carried: released, the nearer object, its own class

@@ -34,6 +34,14 @@ HOLD_DISTANCE = 0.10
 """Hand-object centroid distance (m), plus a quarter of the object's size, within which the
 object counts as held or touched (a watering pot's centroid is 12 cm from the hand holding it)."""
 HOLD_SIZE = 0.25
+RELEASE_DISTANCE = 0.10
+"""A carried object (one that has moved with the hand during the hold) stays held up to this much
+(m) beyond the holding distance while the hand moves slower than ``RELEASE_SPEED`` (m/s): a
+tilted object's centroid swings away from the still hand, or it merges with what it is tilted
+over. Without the carry condition a slow grasp approach kept objects it passed."""
+RELEASE_SPEED = 0.3
+CARRIED_STEP = 0.01
+"""Hand motion (m) in one frame with the held object followed that makes it carried."""
 QVGA_FOCAL = 285.17
 """The sim camera's focal length at 320x240 (PrimeSense Carmine); the unit of ``metric_size``."""
 FOLLOW_DISTANCE = 0.05
@@ -78,7 +86,8 @@ class _Past:
     target_angle: float
     distance: float
     speed: float
-    hold: float
+    held: bool
+    carried: bool
 
 
 def _above(point: list[float] | np.ndarray, plane: list[float] | None) -> float:
@@ -105,7 +114,7 @@ class ActionTracker:
     def __init__(self) -> None:
         self._past: deque[_Past] = deque(maxlen=LONG)
         self._last_seq = -1
-        self._continued = False
+        self._continued = self._carried_step = False
         self._track: np.ndarray | None = None
 
     def reset(self) -> None:
@@ -126,7 +135,9 @@ class ActionTracker:
 
     def choose_target(self, hyps: messages.Hypotheses) -> int | None:
         """The acted-on object: the one held in the previous frame if one is where the hand
-        carried it, else ``select_target`` with the hand's velocity.
+        carried it, else ``select_target`` with the hand's velocity. Held (decided in
+        ``features``): within ``HOLD_DISTANCE`` plus a quarter of its size of the hand, or, once
+        carried, ``RELEASE_DISTANCE`` beyond that while the hand is slow.
 
         Holding on to a held object keeps the target through a put-down next to (or a tilt over)
         another object that comes nearer to the hand. Also decides whether the target continues
@@ -137,21 +148,22 @@ class ActionTracker:
         put while the hand sped past).
         """
         hand = hyps.hand
-        self._continued = False
+        self._continued = self._carried_step = False
         if hand is None or not hyps.objects:
             return None
         prev = self._past[-1] if self._past and hyps.seq > self._last_seq else None
         if prev is None or prev.target is None:
             return select_target(hand, hyps.objects, self.velocity(hyps))
         centres = np.array([o.centroid for o in hyps.objects], np.float64)
-        carried = np.linalg.norm(centres - prev.target - (np.asarray(hand.centroid) - prev.hand), axis=1)
-        held = prev.distance <= prev.hold
-        if held and carried.min() <= FOLLOW_DISTANCE:
+        gap = np.linalg.norm(centres - prev.target - (np.asarray(hand.centroid) - prev.hand), axis=1)
+        held = prev.held
+        if held and gap.min() <= FOLLOW_DISTANCE:
             self._continued = True
-            return int(np.argmin(carried))
+            self._carried_step = float(np.linalg.norm(np.asarray(hand.centroid) - prev.hand)) >= CARRIED_STEP
+            return int(np.argmin(gap))
         k = select_target(hand, hyps.objects, self.velocity(hyps))
         assert k is not None
-        self._continued = held or carried[k] <= FOLLOW_DISTANCE
+        self._continued = held or gap[k] <= FOLLOW_DISTANCE
         return k
 
     def target_label(self, scores: np.ndarray) -> int:
@@ -193,8 +205,13 @@ class ActionTracker:
 
         dt1, dtw = dt(prev, 1), dt(first, window)
         speed = float(np.linalg.norm(c - prev.hand)) / dt1 if prev is not None else 0.0
-        hold = HOLD_DISTANCE + HOLD_SIZE * metric_size(obj, hyps.width) if obj is not None else 0.0
-        now = _Past(hyps.stamp_ns, c, up, oc, top, angle, dist, speed, hold)
+        held = carrying = False
+        if obj is not None:
+            hold = HOLD_DISTANCE + HOLD_SIZE * metric_size(obj, hyps.width)
+            was = prev is not None and prev.carried
+            held = dist <= hold or (was and speed < RELEASE_SPEED and dist <= hold + RELEASE_DISTANCE)
+            carrying = held and (was or self._carried_step)
+        now = _Past(hyps.stamp_ns, c, up, oc, top, angle, dist, speed, held, carrying)
         prev, first = prev or now, first or now
         hand_v = (c - first.hand) / dtw
         obj_v = (oc - first.target) / dtw if oc is not None and first.target is not None else np.zeros(3)
