@@ -26,8 +26,9 @@ from procmem.perception_data import labelled_frames
 OBJECT_C = 0.1
 """Object SVM regularisation: held-out object accuracy 0.92 (0.91 at C = 1, 0.87 at C = 10)."""
 ACTION_TREES = 100
-"""Trees of the action forest: held-out action accuracy 0.79 (0.78 with 50, 0.80 with 300 at 3x
-the size and time); leaves of at least 3 frames (0.79 at 5, 0.78 at 10)."""
+"""Trees of the action forest: held-out action accuracy 0.798 (0.789 with 50 trees, 0.795 with
+300 at 3x the size and time); leaves of at least 3 frames (on the raw kinematics alone, 0.82 vs
+0.81 at 5 and 0.79 at 10)."""
 Segmented = list[tuple[messages.Hypotheses, messages.GroundTruth]]
 
 

@@ -97,8 +97,9 @@ def patches(hyps: list[messages.Hypothesis]) -> np.ndarray:
 
 IDLE_MARGIN = 0.1
 """An action is named only when the forest's share of votes for it beats idle's by this much:
-voted executions exact 6/12 -> 7/12 on recordings/cue (edit 0.57 -> 0.61), 3/12 on
-recordings/train at 0, 0.1 and 0.2 (edit 0.645, 0.644, 0.623); frame accuracy falls slightly."""
+voted executions exact 7/12 on recordings/cue and 7/12 on recordings/train at 0, 0.1 and 0.2
+(train edit 0.756, 0.756, 0.742); held-out target accuracy 0.602, 0.615, 0.653, action accuracy
+0.809, 0.798, 0.767. (The SVMs needed 1.3: they called reaches and retractions actions.)"""
 
 
 @dataclass(frozen=True, slots=True)
