@@ -41,7 +41,9 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--compose", "-f", type=Path, default=Path("compose.yaml"), help="compose file")
     p.add_argument("--window", type=int, default=8, help="lockstep window W (default 8)")
-    p.add_argument("--live-s", type=float, default=300.0, help="seconds of the live run (default 300)")
+    p.add_argument(
+        "--live-s", type=float, default=300.0, help="seconds of the live run (default 300; 0 skips it)"
+    )
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(func=run)
 
@@ -62,8 +64,23 @@ def render(folder: Path, width: int, height: int) -> Path:
     return path
 
 
-def in_process_fps(path: Path) -> float:
-    """Frames/s of segmentation + recognition, called directly in this process (one core)."""
+def cpu_s(pid: int) -> float:
+    """CPU seconds (user + system, all threads) a process has used so far; nan once it is gone."""
+    import os
+
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return float("nan")
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def in_process(path: Path) -> dict[str, float]:
+    """Segmentation + recognition called directly in this process (one core): frames/s, ms/frame.
+
+    ``decode_ms`` is what decoding the frame's payload costs (the baseline starts from decoded
+    frames; each pipeline stage decodes its input).
+    """
     from procmem import codec, keys
     from procmem.perception_model import load_model
     from procmem.recognition import RecognitionService
@@ -76,11 +93,28 @@ def in_process_fps(path: Path) -> float:
         if m.key.endswith("/frame")
     ]
     seg, rec = SegmentationService(), RecognitionService(load_model())
+    seg_s = rec_s = 0.0
     began = time.perf_counter()
     for frame in frames:
-        for _, hyps in seg.handle(keys.FRAME.suffix, frame):
+        t0 = time.perf_counter()
+        outs = seg.handle(keys.FRAME.suffix, frame)
+        t1 = time.perf_counter()
+        for _, hyps in outs:
             rec.handle(keys.HYPOTHESES.suffix, hyps)
-    return len(frames) / (time.perf_counter() - began)
+        seg_s, rec_s = seg_s + t1 - t0, rec_s + time.perf_counter() - t1
+    fps = len(frames) / (time.perf_counter() - began)
+    payloads = [(m.payload, m.encoding) for m in open_recording(path).messages() if m.key.endswith("/frame")]
+    t0 = time.perf_counter()
+    for payload, encoding in payloads:
+        codec.decode(payload, encoding)
+    decode_s = time.perf_counter() - t0
+    n = len(frames)
+    return {
+        "fps": fps,
+        "segmentation_ms": 1e3 * seg_s / n,
+        "recognition_ms": 1e3 * rec_s / n,
+        "decode_ms": 1e3 * decode_s / n,
+    }
 
 
 @contextlib.contextmanager
@@ -100,21 +134,31 @@ def _launched(compose: Path, folder: Path, qos: str) -> Iterator[tuple[Any, int]
         yield launcher, port
 
 
-def lockstep_fps(compose: Path, paths: list[Path], folder: Path, window: int) -> dict[str, float]:
-    """Frames/s through the processes for each recording, lockstep, acknowledged by recognition."""
+def lockstep_fps(compose: Path, paths: list[Path], folder: Path, window: int) -> dict[str, dict[str, Any]]:
+    """Frames/s through the processes for each recording, lockstep, acknowledged by recognition.
+
+    With each process's CPU time per frame during the measured pass (``replay`` is this process:
+    reading the file, publishing, waiting for acks).
+    """
+    import os
+
     from procmem.bus import Bus, BusConfig
     from procmem.recording.replay import ReplayOptions, replay
 
     out = {}
     with (
-        _launched(compose, folder, "deterministic") as (_, port),
+        _launched(compose, folder, "deterministic") as (launcher, port),
         Bus(BusConfig(connect=(f"tcp/127.0.0.1:{port}",)), "bench") as bus,
     ):
+        pids = {name: st.pid for name, st in launcher.status().items() if st.pid}
+        pids["replay"] = os.getpid()
         opts = ReplayOptions(rate=0.0, lockstep=True, window=window, keys=("frame",), ack_from="recognition")
         for path in paths:
             replay(bus, [path], opts)  # warm-up: caches, publishers, the model's first calls
+            before = {name: cpu_s(pid) for name, pid in pids.items()}
             stats = replay(bus, [path], opts)
-            out[path.stem] = stats.frames / stats.seconds
+            cpu = {name: 1e3 * (cpu_s(pid) - before[name]) / stats.frames for name, pid in pids.items()}
+            out[path.stem] = {"fps": stats.frames / stats.seconds, "cpu_ms_per_frame": cpu}
     return out
 
 
@@ -204,14 +248,17 @@ def run(args: argparse.Namespace) -> int:
         paths = [render(folder, w, h) for w, h in SIZES]
         pipeline = lockstep_fps(args.compose, paths, folder, args.window)
         for (w, h), path in zip(SIZES, paths, strict=True):
-            baseline = in_process_fps(path)
-            fps = pipeline[path.stem]
+            baseline = in_process(path)
+            fig = pipeline[path.stem]
             results["sizes"][f"{w}x{h}"] = {
-                "pipeline_fps": fps,
-                "in_process_fps": baseline,
-                "ratio": fps / baseline,
+                "pipeline_fps": fig["fps"],
+                "in_process_fps": baseline["fps"],
+                "ratio": fig["fps"] / baseline["fps"],
+                "cpu_ms_per_frame": fig["cpu_ms_per_frame"],
+                "in_process_ms_per_frame": {k: v for k, v in baseline.items() if k != "fps"},
             }
-        results["live"] = live(args.compose, paths[0], folder, args.live_s)
+        if args.live_s > 0:
+            results["live"] = live(args.compose, paths[0], folder, args.live_s)
     if args.json:
         print(json.dumps(results, indent=2))
         return 0
@@ -219,6 +266,22 @@ def run(args: argparse.Namespace) -> int:
     print(f"{'size':<9} {'pipeline fps':>13} {'in-process fps':>15} {'ratio':>6}")
     for size, fig in results["sizes"].items():
         print(f"{size:<9} {fig['pipeline_fps']:>13.1f} {fig['in_process_fps']:>15.1f} {fig['ratio']:>6.2f}")
+    print("CPU ms per frame during the lockstep pass (user + system, all threads of each process)")
+    names = list(next(iter(results["sizes"].values()))["cpu_ms_per_frame"])
+    print(f"{'size':<9} " + " ".join(f"{n:>12}" for n in names) + f" {'total':>7} {'wall':>6}")
+    for size, fig in results["sizes"].items():
+        cpu = fig["cpu_ms_per_frame"]
+        row = " ".join(f"{cpu[n]:>12.2f}" for n in names)
+        print(f"{size:<9} {row} {sum(cpu.values()):>7.2f} {1e3 / fig['pipeline_fps']:>6.2f}")
+    print("in one process, ms per frame: segmentation, recognition (and decoding a frame payload)")
+    for size, fig in results["sizes"].items():
+        ip = fig["in_process_ms_per_frame"]
+        print(
+            f"{size:<9} segmentation {ip['segmentation_ms']:.2f}  recognition {ip['recognition_ms']:.2f}"
+            f"  decode {ip['decode_ms']:.2f}"
+        )
+    if "live" not in results:
+        return 0
     lv = results["live"]
     print(
         f"live 320x240 at 30 fps for {lv['seconds']:g} s: {lv['observations']} observations, "
