@@ -22,6 +22,7 @@ import sys  # noqa: E402
 
 from procmem import __version__  # noqa: E402
 from procmem.errors import ProcmemError  # noqa: E402
+from procmem.heap import keep_heap  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -52,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    keep_heap()
     try:
         return int(args.func(args) or 0)
     except ProcmemError as exc:
