@@ -62,7 +62,9 @@ def zenoh_config(cfg: BusConfig) -> zenoh.Config:
         conf.insert_json5("listen/endpoints", json.dumps(list(cfg.listen or cfg.connect)))
         conf.insert_json5("listen/exit_on_failure", "true")
     conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("scouting/gossip/enabled", "false")
+    # Peers find each other through the router's gossip and then link directly; without it a
+    # router does not forward between two peers (they are assumed to be connected to each other).
+    conf.insert_json5("scouting/gossip/enabled", json.dumps(cfg.mode in ("peer", "router")))
     conf.insert_json5("scouting/delay", "0")  # no scouting, so nothing to wait for at open
     return conf
 

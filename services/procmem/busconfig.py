@@ -33,7 +33,10 @@ def add_bus_args(parser: argparse.ArgumentParser) -> None:
     """The transport flags every procmem program shares (as zenoh-python's examples do)."""
     g = parser.add_argument_group("bus")
     g.add_argument(
-        "--mode", choices=("client", "peer", "router"), default="client", help="Zenoh session mode"
+        "--mode",
+        choices=("client", "peer", "router"),
+        default=None,
+        help="Zenoh session mode (default $PROCMEM_MODE or client; see docs/bus.md)",
     )
     g.add_argument(
         "-e",
@@ -58,9 +61,12 @@ def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
     qos = args.qos or os.environ.get("PROCMEM_QOS") or "deterministic"
     if qos not in ("live", "deterministic"):
         raise ConfigError("PROCMEM_QOS", qos, "use live or deterministic")
+    mode = args.mode or os.environ.get("PROCMEM_MODE") or "client"
+    if mode not in ("client", "peer", "router"):
+        raise ConfigError("PROCMEM_MODE", mode, "use client, peer or router")
     connect = tuple(args.connect or os.environ.get("PROCMEM_CONNECT", DEFAULT_ENDPOINT).split(","))
     return BusConfig(
-        mode=args.mode,
+        mode=mode,
         connect=connect,
         listen=tuple(args.listen or ()),
         config_file=args.zenoh_config,

@@ -44,6 +44,12 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--live-s", type=float, default=300.0, help="seconds of the live run (default 300; 0 skips it)"
     )
+    p.add_argument(
+        "--mode",
+        choices=("client", "peer"),
+        default="client",
+        help="Zenoh mode of the services (peer: they link directly; the replayer stays a client)",
+    )
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(func=run)
 
@@ -118,7 +124,7 @@ def in_process(path: Path) -> dict[str, float]:
 
 
 @contextlib.contextmanager
-def _launched(compose: Path, folder: Path, qos: str) -> Iterator[tuple[Any, int]]:
+def _launched(compose: Path, folder: Path, qos: str, mode: str) -> Iterator[tuple[Any, int]]:
     """Router, memory, voting, recognition and segmentation from ``compose`` on a free port."""
 
     from procmem.busconfig import free_port
@@ -126,7 +132,7 @@ def _launched(compose: Path, folder: Path, qos: str) -> Iterator[tuple[Any, int]
     from procmem.launcher import Launcher
 
     port = free_port()
-    env = pipeline_env(port, folder / f"memory-{port}.sqlite3", qos=qos)
+    env = {**pipeline_env(port, folder / f"memory-{port}.sqlite3", qos=qos), "PROCMEM_MODE": mode}
     with (
         open(folder / f"services-{port}.log", "w") as log,
         Launcher(compose, services=["segmentation"], env=env, output=log, timeout_s=120) as launcher,
@@ -134,7 +140,9 @@ def _launched(compose: Path, folder: Path, qos: str) -> Iterator[tuple[Any, int]
         yield launcher, port
 
 
-def lockstep_fps(compose: Path, paths: list[Path], folder: Path, window: int) -> dict[str, dict[str, Any]]:
+def lockstep_fps(
+    compose: Path, paths: list[Path], folder: Path, window: int, mode: str
+) -> dict[str, dict[str, Any]]:
     """Frames/s through the processes for each recording, lockstep, acknowledged by recognition.
 
     With each process's CPU time per frame during the measured pass (``replay`` is this process:
@@ -147,7 +155,7 @@ def lockstep_fps(compose: Path, paths: list[Path], folder: Path, window: int) ->
 
     out = {}
     with (
-        _launched(compose, folder, "deterministic") as (launcher, port),
+        _launched(compose, folder, "deterministic", mode) as (launcher, port),
         Bus(BusConfig(connect=(f"tcp/127.0.0.1:{port}",)), "bench") as bus,
     ):
         pids = {name: st.pid for name, st in launcher.status().items() if st.pid}
@@ -162,7 +170,7 @@ def lockstep_fps(compose: Path, paths: list[Path], folder: Path, window: int) ->
     return out
 
 
-def live(compose: Path, path: Path, folder: Path, seconds: float) -> dict[str, Any]:
+def live(compose: Path, path: Path, folder: Path, seconds: float, mode: str) -> dict[str, Any]:
     """A capture process plays ``path`` as a 30 fps camera in a loop; latencies, losses, RSS."""
     import subprocess
     import sys
@@ -173,7 +181,7 @@ def live(compose: Path, path: Path, folder: Path, seconds: float) -> dict[str, A
     obs_ms: list[float] = []
     exe_ms: list[float] = []
     seqs: list[int] = []
-    with _launched(compose, folder, "live") as (launcher, port):
+    with _launched(compose, folder, "live", mode) as (launcher, port):
         endpoint = f"tcp/127.0.0.1:{port}"
         bus = Bus(BusConfig(connect=(endpoint,)), "bench").__enter__()
         inbox = Inbox()
@@ -192,6 +200,8 @@ def live(compose: Path, path: Path, folder: Path, seconds: float) -> dict[str, A
                 "live",
                 "-e",
                 endpoint,
+                "--mode",
+                mode,
             ],
             stderr=subprocess.PIPE,
             text=True,
@@ -242,11 +252,11 @@ def _rss_mb(pid: int | None) -> float:
 def run(args: argparse.Namespace) -> int:
     import tempfile
 
-    results: dict[str, Any] = {"window": args.window, "sizes": {}}
+    results: dict[str, Any] = {"window": args.window, "mode": args.mode, "sizes": {}}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         paths = [render(folder, w, h) for w, h in SIZES]
-        pipeline = lockstep_fps(args.compose, paths, folder, args.window)
+        pipeline = lockstep_fps(args.compose, paths, folder, args.window, args.mode)
         for (w, h), path in zip(SIZES, paths, strict=True):
             baseline = in_process(path)
             fig = pipeline[path.stem]
@@ -258,11 +268,14 @@ def run(args: argparse.Namespace) -> int:
                 "in_process_ms_per_frame": {k: v for k, v in baseline.items() if k != "fps"},
             }
         if args.live_s > 0:
-            results["live"] = live(args.compose, paths[0], folder, args.live_s)
+            results["live"] = live(args.compose, paths[0], folder, args.live_s, args.mode)
     if args.json:
         print(json.dumps(results, indent=2))
         return 0
-    print(f"lockstep replay (W={args.window}), frame in -> observation out, vs the same code in one process")
+    print(
+        f"lockstep replay (W={args.window}, {args.mode}s), frame in -> observation out, "
+        "vs the same code in one process"
+    )
     print(f"{'size':<9} {'pipeline fps':>13} {'in-process fps':>15} {'ratio':>6}")
     for size, fig in results["sizes"].items():
         print(f"{size:<9} {fig['pipeline_fps']:>13.1f} {fig['in_process_fps']:>15.1f} {fig['ratio']:>6.2f}")
