@@ -6,6 +6,9 @@ Measured in one run, on a free loopback port, with the services of compose.yaml:
   acknowledged by recognition), at 320x240 and 640x480, against the same frames through the same
   SegmentationService and RecognitionService objects in this process on one core (the baseline); the ratio
   shows what the processes buy on two cores;
+* where the time goes: the CPU time (user + system, every thread, from ``/proc/<pid>/stat``) each
+  process spends per frame during the measured lockstep pass (``replay`` is this process), the
+  stage costs in one process, and the frames/s those costs allow at best;
 * live mode: a capture process plays a 30 fps recording as a camera (``--qos live``); latency from
   each frame's capture stamp to its Observation, and to an Execution from the stamp of its last
   frame (that includes the voter's end-of-execution delay), p50/p99; frames lost on the way;
@@ -15,6 +18,8 @@ Measured in one run, on a free loopback port, with the services of compose.yaml:
 Examples::
 
     procmem bench pipeline --live-s 30
+    procmem bench pipeline --live-s 0               # throughput and CPU only
+    procmem bench pipeline --live-s 0 --mode peer   # services as Zenoh peers (docs/bus.md)
     procmem bench pipeline --json
 """
 
@@ -249,6 +254,24 @@ def _rss_mb(pid: int | None) -> float:
     return float("nan")
 
 
+def bounds(cpu_ms: dict[str, float]) -> dict[str, Any]:
+    """Frames/s the CPU costs allow: the busiest process alone on a core; all processes on every core.
+
+    A lockstep pipeline cannot beat either; the gap to the measured figure is waiting (acks, other
+    jobs on the machine).
+    """
+    import os
+
+    busiest = max(cpu_ms, key=lambda name: cpu_ms[name])
+    cores = os.cpu_count() or 1
+    return {
+        "busiest": busiest,
+        "busiest_fps": 1e3 / cpu_ms[busiest],
+        "cores": cores,
+        "cores_fps": 1e3 * cores / sum(cpu_ms.values()),
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     import tempfile
 
@@ -266,6 +289,7 @@ def run(args: argparse.Namespace) -> int:
                 "ratio": fig["fps"] / baseline["fps"],
                 "cpu_ms_per_frame": fig["cpu_ms_per_frame"],
                 "in_process_ms_per_frame": {k: v for k, v in baseline.items() if k != "fps"},
+                "bound_fps": bounds(fig["cpu_ms_per_frame"]),
             }
         if args.live_s > 0:
             results["live"] = live(args.compose, paths[0], folder, args.live_s, args.mode)
@@ -293,6 +317,10 @@ def run(args: argparse.Namespace) -> int:
             f"{size:<9} segmentation {ip['segmentation_ms']:.2f}  recognition {ip['recognition_ms']:.2f}"
             f"  decode {ip['decode_ms']:.2f}"
         )
+    print("what those CPU costs allow (frames/s): the busiest process on a core of its own; all on the cores")
+    for size, fig in results["sizes"].items():
+        b = fig["bound_fps"]
+        print(f"{size:<9} {b['busiest']} {b['busiest_fps']:.0f}; {b['cores']} cores {b['cores_fps']:.0f}")
     if "live" not in results:
         return 0
     lv = results["live"]
