@@ -44,6 +44,14 @@ def test_cue_renders_the_first_k_executions_after_a_reset() -> None:
     assert [(c.command, c.frame_seq) for c in before] == [("reset", -1)] and after == []
 
 
+def test_a_cue_of_every_execution_is_still_a_cue_not_a_demonstration() -> None:
+    whole = SimConfig("sort-toys", seed=9, fps=10, executions=len(TASKS["sort-toys"]))
+    assert [c.command for c in sum(Simulation(whole).controls(), [])] == ["start", "end"]
+    cue = Simulation(SimConfig("sort-toys", seed=9, fps=10, executions=3, cue=True))
+    assert executions(cue) == list(TASKS["sort-toys"])
+    assert [c.command for c in sum(cue.controls(), [])] == ["reset"]
+
+
 def test_random_scenario_has_every_action_and_no_marks() -> None:
     sim = Simulation(SimConfig("random", seed=2, fps=10, executions=30))
     acts = {a for _, a in executions(sim)}

@@ -3,7 +3,7 @@
 The file holds ``procmem/<ns>/frame`` (Frame, bgr8, depth in mm), ``procmem/<ns>/truth``
 (GroundTruth of each frame: objects' boxes and masks, hand box, current execution) and, for the
 tasks, ``procmem/<ns>/demo/control`` marks: ``start``/``end`` around a full demonstration,
-``reset`` before a cue (``--executions K`` < the task's length). ``random`` has no marks.
+``reset`` before a cue (``--executions K`` < the task's length, or ``--cue``). ``random`` has no marks.
 Stamps start at a fixed epoch, so the same arguments give a byte-identical file.
 
 Examples::
@@ -50,6 +50,9 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--executions", type=int, help="tasks: only the first K executions (a cue); random: how many (24)"
     )
+    p.add_argument(
+        "--cue", action="store_true", help="mark a cue (reset) even when --executions covers the whole task"
+    )
     p.add_argument("--namespace", default="default", help="key namespace inside the file (default)")
     p.add_argument(
         "--contact-sheet", type=Path, metavar="PNG", help="write a contact sheet of the four tasks (--seed)"
@@ -80,6 +83,7 @@ def sim_config(args: argparse.Namespace) -> Any:
         args.noise,
         args.colour_noise,
         args.executions,
+        cue=args.cue,
     )
 
 

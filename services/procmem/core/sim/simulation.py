@@ -42,6 +42,9 @@ class SimConfig:
     colour_noise: float = 1.0
     executions: int | None = None
     """tasks: render only the first N executions (a cue); random: how many executions (default 24)"""
+    cue: bool = False
+    """Mark the recording as a cue (``reset``) even when it covers the whole task (a cue of every
+    execution must be recognised, not learned as one more demonstration)."""
 
 
 class Simulation:
@@ -185,12 +188,13 @@ class Simulation:
 
     def controls(self) -> tuple[list[DemoControl], list[DemoControl]]:
         """(marks before the first frame, marks after the last): start/end for a full demonstration,
-        reset for a cue, none for ``random``."""
+        reset for a cue (fewer executions than the task, or ``cue``), none for ``random``."""
         if self.task is None:
             return [], []
         first = self.stamp_ns(0) - 1
         last_seq = len(self) - 1
-        if self.cfg.executions is not None and self.cfg.executions < len(TASKS[self.task]):
+        partial = self.cfg.executions is not None and self.cfg.executions < len(TASKS[self.task])
+        if self.cfg.cue or partial:
             return [DemoControl(seq=0, stamp_ns=first, command="reset", task=self.task, frame_seq=-1)], []
         start = DemoControl(seq=0, stamp_ns=first, command="start", task=self.task, frame_seq=-1)
         end = DemoControl(
