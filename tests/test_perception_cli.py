@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 from pathlib import Path
 
@@ -112,3 +113,20 @@ def test_bench_perception_prints_both_stages(tmp_path: Path) -> None:
     r = json.loads(done.stdout)["320x240"]
     assert set(r) == {"segmentation", "recognition"}
     assert all(v["frames"] == 4 and v["median_ms"] > 0 for v in r.values())
+
+
+def test_a_reader_that_leaves_early_gets_no_traceback(sim_recording: Path) -> None:
+    """``procmem eval perception ... | head -1``: the closed pipe ends the command quietly."""
+    read, write = os.pipe()
+    os.close(read)  # the reader has left before the command prints anything
+    try:
+        proc = subprocess.run(
+            procmem_cmd("eval", "perception", "--recordings", str(sim_recording)),
+            stdout=write,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=120,
+        )
+    finally:
+        os.close(write)
+    assert proc.returncode == 141 and proc.stderr == "", proc.stderr

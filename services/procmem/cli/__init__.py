@@ -55,7 +55,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     keep_heap()
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a reader that left shows here, not as an error at interpreter exit
+        return code
     except ProcmemError as exc:
         if args.debug:
             raise
@@ -63,3 +65,6 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # ``procmem eval ... | head``: the reader left, nothing more to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
