@@ -16,11 +16,19 @@ from procmem.recording.reader import open_recording
 from procmem.recording.replay import ReplayOptions, replay
 from procmem.segmentation import SegmentationService
 from procmem.store import MemoryStore
+from procmem.tasks import TASKS
 from procmem.voting import VotingService
 from tests.e2e.conftest import Pipeline, launched, recording
 
 OUTPUTS = ("hypotheses", "observation", "execution", "execution/demo", "task/recognized", "procedure/learned")
 FILES = ["train/pour-bottle-1.mcap", "cue/pour-bottle-cue2.mcap"]
+DEMONSTRATIONS = {
+    "water-flower": "train/water-flower-1.mcap",
+    "pour-bottle": "train/pour-bottle-2.mcap",
+    "sort-toys": "train/sort-toys-1.mcap",
+}
+"""One bundled demonstration per task whose perceived executions are exactly the paper's list
+(docs/voting.md gives how many of the twelve are)."""
 
 
 def bus_outputs(pipeline: Pipeline, files: list[str], window: int) -> dict[str, list[bytes]]:
@@ -67,6 +75,14 @@ def test_bus_and_in_process_agree_and_lockstep_replays_are_byte_identical(pipeli
     for key in OUTPUTS:
         assert decoded[key] == expected[key], key
     assert decoded["execution"] and decoded["procedure/learned"] and decoded["task/recognized"]
+
+
+def test_a_replayed_demonstration_gives_exactly_the_papers_executions(pipeline: Pipeline) -> None:
+    """Issue 5's "done when": frames in, the task's execution list out on the execution key."""
+    for task, name in DEMONSTRATIONS.items():
+        executions = [codec.decode(p) for p in bus_outputs(pipeline, [name], window=8)["execution"]]
+        assert [(e.object, e.action) for e in executions] == list(TASKS[task]), name
+        assert all(e.first_seq <= e.last_seq and e.vote_share > 0.5 for e in executions)
 
 
 def test_two_lockstep_replays_give_byte_identical_outputs(tmp_path: Path) -> None:
