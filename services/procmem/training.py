@@ -54,10 +54,14 @@ def object_samples(streams: Iterable[Segmented]) -> tuple[np.ndarray, np.ndarray
     return np.vstack(descs), np.asarray(labels)
 
 
-def action_samples(objects: LinearOvR, streams: Iterable[Segmented]) -> tuple[np.ndarray, np.ndarray]:
-    """(action features, truth actions) of every frame with a hand, each stream from its start."""
+def action_samples(
+    objects: LinearOvR, streams: Iterable[Segmented]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(action features, truth actions, truth objects acted on ('' when idle)) of every frame
+    with a hand, each stream from its start."""
     feats: list[np.ndarray] = []
     labels: list[str] = []
+    acted_on: list[str] = []
     for stream in streams:
         tracker = ActionTracker()
         for hyps, truth in stream:
@@ -65,7 +69,35 @@ def action_samples(objects: LinearOvR, streams: Iterable[Segmented]) -> tuple[np
             if f.action is not None:
                 feats.append(f.action)
                 labels.append(truth.action)
-    return np.vstack(feats), np.asarray(labels)
+                acted_on.append(truth.object or "")
+    return np.vstack(feats), np.asarray(labels), np.asarray(acted_on)
+
+
+PRIOR_SMOOTHING = 30.0
+"""Frames added to every (object, action) count of ``action_prior``: the toaster (pushed down in
+31 training frames, nothing else) weighs its other actions 30/61. Measured (held-out action /
+target accuracy, exact executions train, cue): 1 -> 0.742 / 0.702, 9/12, 10/12 (a bread standing
+in the toaster and labelled toaster is then never moved); 20 -> 0.766 / 0.642, 10/12; 30 ->
+0.781 / 0.619, 10/12, 10/12; 50 -> 0.787 / 0.605, 8/12 (push_down lost again)."""
+
+
+def action_prior(
+    object_classes: np.ndarray, action_classes: np.ndarray, actions: np.ndarray, acted_on: np.ndarray
+) -> np.ndarray:
+    """(object classes, action classes): how often each action was done on each object in the
+    training frames (truth), smoothed, as p(action | object) over the non-idle actions divided
+    by its largest value; idle weighs 1, and an object never acted on weighs every action 1.
+
+    The forest sees the target's class as one of 34 features and calls the hand pressing the
+    toaster's lever put_down (0.45 against 0.3 for push_down); the data says the toaster is
+    only ever pushed down. Recognition multiplies the forest's shares by the target class's row."""
+    prior = np.ones((len(object_classes), len(action_classes)))
+    acts = [k for k, a in enumerate(action_classes) if a != messages.IDLE]
+    for i, c in enumerate(object_classes):
+        counts = np.array([np.sum((acted_on == c) & (actions == action_classes[k])) for k in acts], float)
+        p = counts + PRIOR_SMOOTHING
+        prior[i, acts] = p / p.max()
+    return prior
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,7 +119,8 @@ def train(
     """Both classifiers from segmented recordings; deterministic (seeded forest, one thread)."""
     X, y = object_samples(streams)
     objects = LinearOvR(C=object_c).fit(X, y)
-    A, a = action_samples(objects, streams)
+    A, a, on = action_samples(objects, streams)
     actions = Forest(n_estimators=action_trees).fit(A, a)
+    prior = action_prior(objects.classes_, actions.classes_, a, on)
     report = TrainReport(len(streams), sum(len(s) for s in streams), _counts(y), _counts(a))
-    return PerceptionModel(objects=objects, actions=actions), report
+    return PerceptionModel(objects=objects, actions=actions, action_prior=prior), report

@@ -23,7 +23,7 @@ import numpy as np
 
 from procmem import messages
 
-FEATURE_VERSION = 2
+FEATURE_VERSION = 3
 """Bumped whenever the action or object feature layout changes; models record it."""
 WINDOW = 5
 """Frames over which the windowed velocities and changes are taken."""
@@ -44,6 +44,10 @@ CARRIED_STEP = 0.01
 """Hand motion (m) in one frame with the held object followed that makes it carried."""
 QVGA_FOCAL = 285.17
 """The sim camera's focal length at 320x240 (PrimeSense Carmine); the unit of ``metric_size``."""
+LOST_FRAMES = 30
+"""Frames (3 s at 10 fps) for which a carried object that vanished keeps its class aside for
+when it reappears (a lifted bottle joins the arm's region or hides behind the hand for a whole
+move): held-out / demo figures with 15 frames: demos exact 9/12, with 30: 10/12."""
 FOLLOW_DISTANCE = 0.05
 """How far (m) a held object's centroid may be from where it was, or was carried to, a frame later."""
 
@@ -74,6 +78,17 @@ def select_target(
     if velocity is not None:
         at = at + LOOKAHEAD * velocity
     return int(np.argmin([float(np.linalg.norm(at - np.asarray(o.centroid))) for o in objects]))
+
+
+def holds(
+    hand: messages.Hypothesis, obj: messages.Hypothesis, width: int, carried: bool, speed: float
+) -> bool:
+    """Whether the hand holds (or touches) ``obj``: its centroid within ``HOLD_DISTANCE`` plus a
+    quarter of its size of the hand's, or, for a ``carried`` object while the hand moves slower
+    than ``RELEASE_SPEED`` (m/s), ``RELEASE_DISTANCE`` beyond that."""
+    dist = float(np.linalg.norm(np.asarray(hand.centroid, np.float64) - np.asarray(obj.centroid)))
+    hold = HOLD_DISTANCE + HOLD_SIZE * metric_size(obj, width)
+    return dist <= hold or (carried and speed < RELEASE_SPEED and dist <= hold + RELEASE_DISTANCE)
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,14 +129,17 @@ class ActionTracker:
     def __init__(self) -> None:
         self._past: deque[_Past] = deque(maxlen=LONG)
         self._last_seq = -1
-        self._continued = self._carried_step = False
+        self._continued = self._carried_step = self._resumed = self._standin = False
         self._track: np.ndarray | None = None
+        self._lost: np.ndarray | None = None
+        self._lost_seq = -1
 
     def reset(self) -> None:
         self._past.clear()
         self._last_seq = -1
-        self._continued = False
-        self._track = None
+        self._continued = self._resumed = False
+        self._track = self._lost = None
+        self._lost_seq = -1
 
     def velocity(self, hyps: messages.Hypotheses) -> np.ndarray | None:
         """The hand's velocity over the window up to ``hyps`` (m/s), None without history."""
@@ -146,9 +164,15 @@ class ActionTracker:
         ``FOLLOW_DISTANCE`` of where the hand's motion carried the previous target (the same
         object, when the hand moves slowly; measured: better than also accepting one that stayed
         put while the hand sped past).
+
+        When the carried object vanishes (no hypothesis where it was carried, and the nearest is
+        not within holding reach: a lifted bottle joins the arm's region, or hides behind the
+        hand), its accumulated class is kept aside for ``LOST_FRAMES``: the object the hand
+        nears meanwhile stands in for it under that class, and the first new target within
+        holding reach resumes its track (and counts as carried).
         """
         hand = hyps.hand
-        self._continued = self._carried_step = False
+        self._continued = self._carried_step = self._resumed = self._standin = False
         if hand is None or not hyps.objects:
             return None
         prev = self._past[-1] if self._past and hyps.seq > self._last_seq else None
@@ -163,7 +187,21 @@ class ActionTracker:
             return int(np.argmin(gap))
         k = select_target(hand, hyps.objects, self.velocity(hyps))
         assert k is not None
-        self._continued = held or gap[k] <= FOLLOW_DISTANCE
+        step = (hyps.stamp_ns - prev.stamp_ns) * 1e-9
+        speed = float(np.linalg.norm(np.asarray(hand.centroid) - prev.hand)) / (
+            step if step > 0 else DEFAULT_DT
+        )
+        if prev.carried and not holds(hand, hyps.objects[k], hyps.width, True, speed):
+            # the carried object vanished (lifted into the arm's region, hidden by the hand):
+            # its class is kept aside for when it reappears; what the hand now nears is another
+            self._lost, self._lost_seq = self._track, hyps.seq
+            self._continued = False
+        else:
+            self._continued = held or gap[k] <= FOLLOW_DISTANCE
+        lost = self._lost is not None and hyps.seq - self._lost_seq <= LOST_FRAMES
+        if not self._continued and lost and hyps.seq > self._lost_seq:
+            self._resumed = self._carried_step = holds(hand, hyps.objects[k], hyps.width, True, speed)
+        self._standin = lost and not self._resumed
         return k
 
     def target_label(self, scores: np.ndarray) -> int:
@@ -171,9 +209,15 @@ class ActionTracker:
         target stopped continuing the previous frame's (``choose_target``, called before).
 
         A carried or tilted object seen next to the hand is often misclassified; the frames of
-        the approach, where it stands unoccluded on the table, outvote them."""
+        the approach, where it stands unoccluded on the table, outvote them. A stand-in for a
+        lost carried object (``choose_target``) is named after it, its own scores kept apart."""
         s = np.asarray(scores, np.float64)
-        if self._continued and self._track is not None and len(self._track) == len(s):
+        if self._resumed and self._lost is not None and len(self._lost) == len(s):
+            self._track, self._lost = self._lost + s, None
+        elif self._standin and self._lost is not None and len(self._lost) == len(s):
+            self._track = self._track + s if self._continued and self._track is not None else s.copy()
+            return int(np.argmax(self._lost))
+        elif self._continued and self._track is not None and len(self._track) == len(s):
             self._track = self._track + s
         else:
             self._track = s.copy()
@@ -207,9 +251,8 @@ class ActionTracker:
         speed = float(np.linalg.norm(c - prev.hand)) / dt1 if prev is not None else 0.0
         held = carrying = False
         if obj is not None:
-            hold = HOLD_DISTANCE + HOLD_SIZE * metric_size(obj, hyps.width)
-            was = prev is not None and prev.carried
-            held = dist <= hold or (was and speed < RELEASE_SPEED and dist <= hold + RELEASE_DISTANCE)
+            was = (prev is not None and prev.carried) or self._resumed
+            held = holds(hand, obj, hyps.width, was, speed)
             carrying = held and (was or self._carried_step)
         now = _Past(hyps.stamp_ns, c, up, oc, top, angle, dist, speed, held, carrying)
         prev, first = prev or now, first or now

@@ -25,13 +25,20 @@ class PerceptionModel:
 
     objects: LinearOvR
     actions: Forest
+    action_prior: np.ndarray | None = None
+    """(object classes, action classes) weights in [0, 1] of each action given the target's class
+    (``action_prior``); None weighs every action 1."""
     feature_version: int = FEATURE_VERSION
 
     def to_arrays(self) -> dict[str, np.ndarray]:
+        prior = self.action_prior
+        if prior is None:
+            prior = np.ones((len(self.objects.classes_), len(self.actions.classes_)))
         return {
             "feature_version": np.asarray(self.feature_version),
             **self.objects.to_arrays("objects"),
             **self.actions.to_arrays("actions"),
+            "actions_prior": np.asarray(prior, np.float64),
         }
 
     @classmethod
@@ -39,10 +46,14 @@ class PerceptionModel:
         version = int(arrays["feature_version"])
         if version != FEATURE_VERSION:
             raise ValueError(f"feature version {version}, this code computes version {FEATURE_VERSION}")
-        model = cls(LinearOvR.from_arrays(arrays, "objects"), Forest.from_arrays(arrays, "actions"), version)
+        objects, actions = LinearOvR.from_arrays(arrays, "objects"), Forest.from_arrays(arrays, "actions")
+        prior = np.asarray(arrays["actions_prior"], np.float64)
+        model = cls(objects, actions, prior, version)
         n_obj, n_act = model.objects.coef_.shape[1], model.actions.n_features_in_
         if n_obj != OBJECT_DIM or n_act != action_dim(len(model.objects.classes_)):
             raise ValueError(f"weights of {n_obj}/{n_act} features do not fit feature version {version}")
+        if prior.shape != (len(objects.classes_), len(actions.classes_)):
+            raise ValueError(f"action prior of shape {prior.shape} does not fit the classes")
         return model
 
 
@@ -110,6 +121,7 @@ class FrameFeatures:
     object_scores: np.ndarray
     object_labels: list[str]
     target: int | None
+    target_class: int | None
     action: np.ndarray | None
 
 
@@ -127,13 +139,14 @@ def frame_features(
     labels = [str(model_objects.classes_[k]) for k in np.argmax(scores, axis=1)] if len(obj_desc) else []
     target = tracker.choose_target(hyps)
     onehot = np.zeros(len(model_objects.classes_))
+    k = None
     if target is not None:
         k = tracker.target_label(scores[target])
         labels[target] = str(model_objects.classes_[k])
         onehot[k] = 1.0
     kin = tracker.features(hyps, target)
     action = np.concatenate([kin, onehot]) if hand is not None and kin is not None else None
-    return FrameFeatures(obj_desc, scores, labels, target, action)
+    return FrameFeatures(obj_desc, scores, labels, target, k, action)
 
 
 class Recognizer:
@@ -156,6 +169,8 @@ class Recognizer:
         action, score, target = messages.IDLE, 0.0, None
         if f.action is not None:
             values = self.model.actions.decision_function(f.action[None, :])[0]
+            if self.model.action_prior is not None and f.target_class is not None:
+                values = values * self.model.action_prior[f.target_class]
             values = values + IDLE_MARGIN * (self.model.actions.classes_ == messages.IDLE)
             k = int(np.argmax(values))
             action, score = str(self.model.actions.classes_[k]), float(values[k])
