@@ -1,7 +1,16 @@
 import numpy as np
 
 from procmem import messages
-from procmem.core.actions import EXTRA, LONG, RAW, ActionTracker, box_overlap, metric_size, select_target
+from procmem.core.actions import (
+    EXTRA,
+    LONG,
+    LOST_FRAMES,
+    RAW,
+    ActionTracker,
+    box_overlap,
+    metric_size,
+    select_target,
+)
 
 PATCH = bytes(1024)
 PLANE = [0.0, -1.0, 0.0, 0.5]  # table 0.5 m below the camera; "up" is -y
@@ -142,3 +151,51 @@ def test_a_carried_object_stays_held_as_it_swings_away_but_a_touched_one_does_no
 
     assert run(carry=True) == (1, 0)  # still held: the swung object, with the class of the carry
     assert run(carry=False) == (0, 1)  # never carried: released, the nearer object, its own class
+
+
+def _carry(tracker: ActionTracker, scores: np.ndarray) -> float:
+    """Frames 0-2: the hand lifts an object 8 cm from it by 3 cm a frame (carried); the y it ends at."""
+    for seq in range(3):
+        y = 0.3 - 0.03 * seq
+        f = frame(seq, [0.0, y, 1.0], [hyp([100, 100, 20, 20], [0.08, y, 1.0])])
+        assert tracker.choose_target(f) == 0
+        assert tracker.target_label(scores) == 0
+        tracker.features(f, 0)
+    return 0.3 - 0.06
+
+
+def test_a_lost_carried_object_keeps_its_class_until_it_reappears():
+    tracker = ActionTracker()
+    bottle, cup = np.array([2.0, -1.0]), np.array([-1.0, 1.0])
+    y = _carry(tracker, bottle)
+    # the carried object vanishes (joins the arm's region): only a cup 40 cm away is left; it
+    # stands in under the carried object's class, and its own scores do not enter that class
+    far = hyp([250, 100, 20, 20], [0.40, 0.3, 1.0])
+    for seq in range(3, 8):
+        f = frame(seq, [0.0, y, 1.0], [far])
+        assert tracker.choose_target(f) == 0
+        assert tracker.target_label(3 * cup) == 0
+        tracker.features(f, 0)
+    # it reappears next to the hand, looking like the other class: its track resumes (6 of
+    # bottle against 1 of cup) and it counts as carried again
+    back = hyp([110, 100, 20, 20], [0.10, y, 1.0])
+    f = frame(8, [0.0, y, 1.0], [far, back])
+    assert tracker.choose_target(f) == 1
+    assert tracker.target_label(cup) == 0
+    tracker.features(f, 1)
+    assert tracker._past[-1].carried
+
+
+def test_a_lost_carried_object_is_forgotten_after_lost_frames():
+    tracker = ActionTracker()
+    bottle, cup = np.array([2.0, -1.0]), np.array([-1.0, 1.0])
+    y = _carry(tracker, bottle)
+    far = hyp([250, 100, 20, 20], [0.40, 0.3, 1.0])
+    for seq in range(3, 4 + LOST_FRAMES):
+        f = frame(seq, [0.0, y, 1.0], [far])
+        tracker.choose_target(f)
+        tracker.target_label(cup)
+        tracker.features(f, 0)
+    f = frame(4 + LOST_FRAMES, [0.0, y, 1.0], [far, hyp([110, 100, 20, 20], [0.10, y, 1.0])])
+    assert tracker.choose_target(f) == 1
+    assert tracker.target_label(cup) == 1  # a new object, nothing carried over

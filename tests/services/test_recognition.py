@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -39,6 +41,26 @@ def test_handle_labels_the_known_objects_and_keeps_per_stream_state():
     assert keys.OBSERVATION in RecognitionService.outputs
 
 
+def test_the_action_prior_of_the_target_class_weighs_the_forest():
+    first = _hypotheses()[0]
+    near = first.objects[0]
+    hyps = []
+    for i in range(4):  # a hand moving 5 cm a frame next to the first object
+        c = [near.centroid[0] + 0.05 * i, near.centroid[1], near.centroid[2]]
+        hand = dataclasses.replace(near, centroid=c)
+        hyps.append(dataclasses.replace(first, seq=i, stamp_ns=first.stamp_ns + i * 10**8, hand=hand))
+    model = tiny_model()
+    service = RecognitionService(model)
+    plain = [service.handle("hypotheses", h)[0][1] for h in hyps]
+    assert any(o.action == "move" for o in plain)
+    never = np.ones((len(model.objects.classes_), len(model.actions.classes_)))
+    never[:, list(model.actions.classes_).index("move")] = 0.0  # no object is ever moved
+    service = RecognitionService(dataclasses.replace(model, action_prior=never))
+    weighed = [service.handle("hypotheses", h)[0][1] for h in hyps]
+    assert all(o.action == "idle" for o in weighed)
+    assert [o.objects for o in weighed] == [o.objects for o in plain]
+
+
 def test_model_round_trip_and_clear_errors(tmp_path):
     model = tiny_model()
     path = tmp_path / "m.npz"
@@ -48,6 +70,7 @@ def test_model_round_trip_and_clear_errors(tmp_path):
     assert np.array_equal(loaded.objects.decision_function(X), model.objects.decision_function(X))
     A = np.random.default_rng(1).normal(0, 1, (3, model.actions.n_features_in_))
     assert np.array_equal(loaded.actions.decision_function(A), model.actions.decision_function(A))
+    assert loaded.action_prior is not None and np.all(loaded.action_prior == 1.0)  # none given: 1
     with pytest.raises(ModelError, match="does not exist"):
         load_model(tmp_path / "missing.npz")
     (tmp_path / "bad.npz").write_bytes(b"not a zip")
