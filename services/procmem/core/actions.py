@@ -11,7 +11,8 @@ the object's rise and fall (a carry that has come to rest still shows its lift).
 SIFT is left out: a random forest on these reached 0.82 held-out action accuracy, 0.81 with it.
 
 The tracker also follows the acted-on object (``choose_target``) and accumulates its class
-scores (``target_label``) while it follows it. It forgets its history when seq goes backwards.
+scores (``target_label``) while it follows it; a carried object that vanishes keeps its class
+for when it reappears. It forgets its history when seq goes backwards.
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ import numpy as np
 from procmem import messages
 
 FEATURE_VERSION = 3
-"""Bumped whenever the action or object feature layout changes; models record it."""
+"""Bumped whenever the action or object feature layout or the model's arrays change; models
+record it (3: the action prior)."""
 WINDOW = 5
 """Frames over which the windowed velocities and changes are taken."""
 DEFAULT_DT = 1.0 / 30.0
@@ -47,7 +49,7 @@ QVGA_FOCAL = 285.17
 LOST_FRAMES = 30
 """Frames (3 s at 10 fps) for which a carried object that vanished keeps its class aside for
 when it reappears (a lifted bottle joins the arm's region or hides behind the hand for a whole
-move): held-out / demo figures with 15 frames: demos exact 9/12, with 30: 10/12."""
+move). Demos exact 9/12 with 15 frames, 10/12 with 30 (docs/perception.md)."""
 FOLLOW_DISTANCE = 0.05
 """How far (m) a held object's centroid may be from where it was, or was carried to, a frame later."""
 

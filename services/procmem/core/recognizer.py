@@ -4,7 +4,8 @@ Objects: SIFT at the patch centre plus the hypothesis's height, size and aspect 
 bumps), one-vs-rest linear SVMs over the object classes. Action: the hand's kinematics from
 ``ActionTracker`` and the one-hot class of the object it acts on (accumulated over the frames the
 tracker follows it, which also names that hypothesis), a random forest over the actions and
-idle. No hand means idle with no target. Per-stream state (the tracker) is keyed by ``frame_id``.
+idle, its shares weighed by the action prior of the target's class (learned: how often each
+action was done on that class in training). No hand means idle with no target. Per-stream state (the tracker) is keyed by ``frame_id``.
 """
 
 from __future__ import annotations
@@ -107,10 +108,11 @@ def patches(hyps: list[messages.Hypothesis]) -> np.ndarray:
 
 
 IDLE_MARGIN = 0.1
-"""An action is named only when the forest's share of votes for it beats idle's by this much:
-voted executions exact 7/12 on recordings/cue and 7/12 on recordings/train at 0, 0.1 and 0.2
-(train edit 0.756, 0.756, 0.742); held-out target accuracy 0.602, 0.615, 0.653, action accuracy
-0.809, 0.798, 0.767. (The SVMs needed 1.3: they called reaches and retractions actions.)"""
+"""An action is named only when the forest's share of votes for it (times the action prior)
+beats idle's by this much: voted executions exact 10/12 on recordings/cue and 10/12 on
+recordings/train at 0 and 0.1, 9/12 and 8/12 at 0.2; held-out target accuracy 0.568, 0.619,
+0.673, action accuracy 0.810, 0.781, 0.735. (The SVMs needed 1.3: they called reaches and
+retractions actions.)"""
 
 
 @dataclass(frozen=True, slots=True)
