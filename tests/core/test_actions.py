@@ -199,3 +199,26 @@ def test_a_lost_carried_object_is_forgotten_after_lost_frames():
     f = frame(4 + LOST_FRAMES, [0.0, y, 1.0], [far, hyp([110, 100, 20, 20], [0.10, y, 1.0])])
     assert tracker.choose_target(f) == 1
     assert tracker.target_label(cup) == 1  # a new object, nothing carried over
+
+
+def test_the_carried_path_grows_while_carrying_and_restarts_with_a_new_object():
+    tracker = ActionTracker()
+    scores = np.array([2.0, -1.0])
+    paths = []
+    for seq in range(4):  # the hand lifts an object 8 cm from it by 3 cm a frame
+        y = 0.3 - 0.03 * seq
+        f = frame(seq, [0.0, y, 1.0], [hyp([100, 100, 20, 20], [0.08, y, 1.0])])
+        tracker.choose_target(f)
+        tracker.target_label(scores)
+        feats = tracker.features(f, 0)
+        assert feats is not None
+        paths.append(feats[RAW - 1])
+    assert paths[0] == 0.0 and np.allclose(np.diff(paths), 0.03)  # carried from the 2nd frame
+    # the hand leaves the view, then reaches for another object: a new track, nothing carried
+    gone = frame(4, None, [hyp([250, 100, 20, 20], [0.42, 0.3, 1.0])])
+    assert tracker.choose_target(gone) is None and tracker.features(gone, None) is None
+    f = frame(5, [0.40, 0.3, 1.0], [hyp([250, 100, 20, 20], [0.42, 0.3, 1.0])])
+    assert tracker.choose_target(f) == 0
+    tracker.target_label(scores)
+    feats = tracker.features(f, 0)
+    assert feats is not None and feats[RAW - 1] == 0.0

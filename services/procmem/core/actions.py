@@ -7,7 +7,9 @@ also over a 5-frame window, its height; for the object it acts on: distance and 
 the object's own speed and its speed relative to the hand (near zero while carried), its lift
 and height change, its change of tilt (major-axis angle), its box overlap with the hand; and over
 the past second, the hand's rise and fall, its peak and lowest speeds and net displacement and
-the object's rise and fall (a carry that has come to rest still shows its lift). The hand's
+the object's rise and fall (a carry that has come to rest still shows its lift); and the hand's
+path while carrying the tracked object (a grasp comes before any carry: the end of a put-down,
+the hand slowing over the spot, looked like a grasp's end). The hand's
 SIFT is left out: a random forest on these reached 0.82 held-out action accuracy, 0.81 with it.
 
 The tracker also follows the acted-on object (``choose_target``) and accumulates its class
@@ -26,7 +28,7 @@ from procmem import messages
 
 FEATURE_VERSION = 3
 """Bumped whenever the action or object feature layout or the model's arrays change; models
-record it (3: the action prior)."""
+record it (3: the action prior and the carried path)."""
 WINDOW = 5
 """Frames over which the windowed velocities and changes are taken."""
 DEFAULT_DT = 1.0 / 30.0
@@ -56,7 +58,7 @@ FOLLOW_DISTANCE = 0.05
 LONG = 10
 """Frames of history for the long-window features (1 s at 10 fps): a carry's lift, a reach's
 peak speed, a put-down's descent stay visible after the hand has come to rest."""
-RAW = 15
+RAW = 16
 LONG_FEATURES = 10
 EXTRA = RAW + LONG_FEATURES
 """Number of kinematic features (before the class one-hot)."""
@@ -135,6 +137,7 @@ class ActionTracker:
         self._track: np.ndarray | None = None
         self._lost: np.ndarray | None = None
         self._lost_seq = -1
+        self._path = self._lost_path = 0.0
 
     def reset(self) -> None:
         self._past.clear()
@@ -142,6 +145,7 @@ class ActionTracker:
         self._continued = self._resumed = False
         self._track = self._lost = None
         self._lost_seq = -1
+        self._path = self._lost_path = 0.0
 
     def velocity(self, hyps: messages.Hypotheses) -> np.ndarray | None:
         """The hand's velocity over the window up to ``hyps`` (m/s), None without history."""
@@ -196,7 +200,7 @@ class ActionTracker:
         if prev.carried and not holds(hand, hyps.objects[k], hyps.width, True, speed):
             # the carried object vanished (lifted into the arm's region, hidden by the hand):
             # its class is kept aside for when it reappears; what the hand now nears is another
-            self._lost, self._lost_seq = self._track, hyps.seq
+            self._lost, self._lost_seq, self._lost_path = self._track, hyps.seq, self._path
             self._continued = False
         else:
             self._continued = held or gap[k] <= FOLLOW_DISTANCE
@@ -256,6 +260,14 @@ class ActionTracker:
             was = (prev is not None and prev.carried) or self._resumed
             held = holds(hand, obj, hyps.width, was, speed)
             carrying = held and (was or self._carried_step)
+        if obj is None:
+            self._path = 0.0
+        elif self._resumed or self._standin:
+            self._path = self._lost_path
+        elif not self._continued:
+            self._path = 0.0
+        if carrying and prev is not None:
+            self._path += float(np.linalg.norm(c - prev.hand))
         now = _Past(hyps.stamp_ns, c, up, oc, top, angle, dist, speed, held, carrying)
         prev, first = prev or now, first or now
         hand_v = (c - first.hand) / dtw
@@ -276,6 +288,7 @@ class ActionTracker:
             _angle_change(angle, first.target_angle),
             box_overlap(hand.box, obj.box) if obj is not None else 0.0,
             1.0 if obj is not None else 0.0,
+            min(self._path, 1.0),  # m, capped: a carry's length beyond 1 m says nothing more
         ]
         self._past.append(now)
         return np.array(raw + self._long(), np.float64)
