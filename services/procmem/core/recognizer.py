@@ -109,10 +109,10 @@ def patches(hyps: list[messages.Hypothesis]) -> np.ndarray:
 
 IDLE_MARGIN = 0.1
 """An action is named only when the forest's share of votes for it (times the action prior)
-beats idle's by this much: voted executions exact 10/12 on recordings/cue and 10/12 on
-recordings/train at 0 and 0.1, 9/12 and 8/12 at 0.2; held-out target accuracy 0.568, 0.619,
-0.673, action accuracy 0.810, 0.781, 0.735. (The SVMs needed 1.3: they called reaches and
-retractions actions.)"""
+beats idle's by this much: voted executions exact 10/12 on recordings/cue at 0, 0.1 and 9/12 at
+0.2, 10/12, 11/12, 10/12 on recordings/train; held-out target accuracy 0.564, 0.602, 0.669,
+action accuracy 0.805, 0.786, 0.749. (The SVMs needed 1.3: they called reaches and retractions
+actions.)"""
 
 
 @dataclass(frozen=True, slots=True)
