@@ -222,3 +222,20 @@ def test_the_carried_path_grows_while_carrying_and_restarts_with_a_new_object():
     tracker.target_label(scores)
     feats = tracker.features(f, 0)
     assert feats is not None and feats[RAW - 1] == 0.0
+
+
+def test_a_carried_object_left_where_it_was_is_released_not_lost():
+    tracker = ActionTracker()
+    bottle, cup = np.array([2.0, -1.0]), np.array([-1.0, 1.0])
+    y = _carry(tracker, bottle)
+    put = hyp([100, 100, 20, 20], [0.08, y, 1.0])
+    # the hand leaves fast (10 cm a frame) towards a cup: the object stays where it was put
+    other = hyp([250, 100, 20, 20], [0.40, y, 1.0])
+    for seq, x in enumerate([0.10, 0.20, 0.30], start=3):
+        f = frame(seq, [x, y, 1.0], [put, other])
+        k = tracker.choose_target(f)
+        tracker.target_label(cup if k == 1 else bottle)
+        tracker.features(f, k)
+    f = frame(6, [0.38, y, 1.0], [put, other])
+    assert tracker.choose_target(f) == 1
+    assert tracker.target_label(cup) == 1  # not a stand-in for the bottle

@@ -171,9 +171,9 @@ class ActionTracker:
         object, when the hand moves slowly; measured: better than also accepting one that stayed
         put while the hand sped past).
 
-        When the carried object vanishes (no hypothesis where it was carried, and the nearest is
-        not within holding reach: a lifted bottle joins the arm's region, or hides behind the
-        hand), its accumulated class is kept aside for ``LOST_FRAMES``: the object the hand
+        When the carried object vanishes (no hypothesis where it was carried nor where it was,
+        and the nearest is not within holding reach: a lifted bottle joins the arm's region, or
+        hides behind the hand; one left where it was is released), its accumulated class is kept aside for ``LOST_FRAMES``: the object the hand
         nears meanwhile stands in for it under that class, and the first new target within
         holding reach resumes its track (and counts as carried).
         """
@@ -197,7 +197,8 @@ class ActionTracker:
         speed = float(np.linalg.norm(np.asarray(hand.centroid) - prev.hand)) / (
             step if step > 0 else DEFAULT_DT
         )
-        if prev.carried and not holds(hand, hyps.objects[k], hyps.width, True, speed):
+        stayed = float(np.linalg.norm(centres - prev.target, axis=1).min()) <= FOLLOW_DISTANCE
+        if prev.carried and not stayed and not holds(hand, hyps.objects[k], hyps.width, True, speed):
             # the carried object vanished (lifted into the arm's region, hidden by the hand):
             # its class is kept aside for when it reappears; what the hand now nears is another
             self._lost, self._lost_seq, self._lost_path = self._track, hyps.seq, self._path

@@ -107,12 +107,12 @@ def patches(hyps: list[messages.Hypothesis]) -> np.ndarray:
     return np.frombuffer(b"".join(h.patch for h in hyps), np.uint8).reshape(-1, PATCH, PATCH)
 
 
-IDLE_MARGIN = 0.1
+IDLE_MARGIN = 0.05
 """An action is named only when the forest's share of votes for it (times the action prior)
-beats idle's by this much: voted executions exact 10/12 on recordings/cue at 0, 0.1 and 9/12 at
-0.2, 10/12, 11/12, 10/12 on recordings/train; held-out target accuracy 0.564, 0.602, 0.669,
-action accuracy 0.805, 0.786, 0.749. (The SVMs needed 1.3: they called reaches and retractions
-actions.)"""
+beats idle's by this much: voted executions exact 10/12, 10/12, 10/12, 9/12 on recordings/cue
+at 0, 0.05, 0.1, 0.2 and 10/12, 11/12, 10/12, 8/12 on recordings/train; held-out action accuracy
+0.807, 0.795, 0.786, 0.750, target accuracy 0.603, 0.629, 0.656, 0.695. (The SVMs needed 1.3:
+they called reaches and retractions actions.)"""
 
 
 @dataclass(frozen=True, slots=True)
