@@ -22,13 +22,8 @@ from tests.e2e.conftest import Pipeline, launched, recording
 
 OUTPUTS = ("hypotheses", "observation", "execution", "execution/demo", "task/recognized", "procedure/learned")
 FILES = ["train/pour-bottle-1.mcap", "cue/pour-bottle-cue2.mcap"]
-DEMONSTRATIONS = {
-    "water-flower": "train/water-flower-1.mcap",
-    "pour-bottle": "train/pour-bottle-2.mcap",
-    "sort-toys": "train/sort-toys-1.mcap",
-}
-"""One bundled demonstration per task whose perceived executions are exactly the paper's list
-(docs/voting.md gives how many of the twelve are)."""
+DEMONSTRATIONS = {task: f"train/{task}-1.mcap" for task in TASKS}
+"""The first bundled demonstration of each task (11 of the 12 come out exact: docs/voting.md)."""
 
 
 def bus_outputs(pipeline: Pipeline, files: list[str], window: int) -> dict[str, list[bytes]]:
