@@ -84,3 +84,17 @@ def test_component_statistics_match_opencvs():
         mine, mine_stats = _components(mask)
         assert np.array_equal(mine, labels) and np.array_equal(mine_stats[1:], stats[1:])
         assert mine_stats[0].tolist() == [0, 0, shape[1], shape[0], stats[0, 4]]
+
+
+def test_a_carried_object_past_the_border_stays_a_floating_piece_at_the_border_goes():
+    bgr, depth, boxes = table_scene()
+    x, y, w, h = boxes["right"]  # lifted past the top border, still touching the hand
+    depth[0:y, x : x + w] = depth[y, x]
+    bgr[0:y, x : x + w] = bgr[y : y + 1, x : x + w]
+    piece = (slice(20, 40), slice(296, 320))  # a bit of forearm, cut from the hand, at the border
+    depth[piece] = depth[piece].mean() - 0.2
+    bgr[piece] = (90, 90, 150)
+    seg = segment(bgr, depth, QVGA)
+    assert seg.hand is not None
+    assert [_iou(o.box, [x, 0, w, y + h]) > 0.9 for o in seg.objects] == [True, False]
+    assert not any(o.box[0] + o.box[2] > 290 and o.box[1] < 45 for o in seg.objects)

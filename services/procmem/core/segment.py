@@ -143,8 +143,10 @@ def _arm_labels(
     window: Window,
     shape: tuple[int, ...],
 ) -> set[int]:
-    """Components that touch the image border and either the hand or nothing below ``floating``
-    metres above the table: pieces of the sleeve or forearm (objects stand on the table).
+    """Components that touch the image border, float (nothing below ``floating`` metres above
+    the table) and do not touch the hand: pieces of the forearm cut off from the hand. Objects
+    stand on the table, and one the hand carries touches the hand, even where it leaves the image
+    (a bottle lifted past the top border).
 
     ``labels``, ``stats``, ``ring`` and ``h`` are inside ``window`` of an image of ``shape``.
     """
@@ -161,7 +163,7 @@ def _arm_labels(
     arm = set()
     for k in border[border > 0]:
         sl = (slice(y[k], y[k] + hh[k]), slice(x[k], x[k] + w[k]))
-        if k in touching or h[sl][labels[sl] == k].min() > floating:
+        if k not in touching and h[sl][labels[sl] == k].min() > floating:
             arm.add(int(k))
     return arm
 
