@@ -67,3 +67,15 @@ def test_column_sums_add_in_numpys_row_sum_order():
         )
         assert column_sums(rows).tobytes() == np.ascontiguousarray(rows.T).sum(axis=1).tobytes()
     assert column_sums(np.array([[1.0], [2.0], [3.0]] * 3, np.float32)).tolist() == [18.0]
+
+
+def test_color_weights_follow_the_grey_difference():
+    from procmem.core.depth import _color_weights
+
+    grey = np.array([[0, 10, 255], [100, 100, 0]], np.uint8)  # (offset, hole)
+    centre = np.array([0, 100, 255], np.uint8)
+    expected = np.exp(-(np.abs(grey.astype(np.float32) - centre) ** 2) / (2.0 * 12.0**2))
+    weights = _color_weights(grey, centre, 12.0)
+    assert weights.dtype == np.float32 and weights.shape == (2, 3)
+    np.testing.assert_allclose(weights, expected, rtol=1e-6)
+    assert weights[0, 0] == weights[1, 1] == 1.0  # zero difference

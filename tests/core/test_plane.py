@@ -57,3 +57,14 @@ def test_planes_through_known_triples():
     expected = cross / np.linalg.norm(cross, axis=1)[:, None]
     assert normals.tobytes() == expected.tobytes()
     assert d.tobytes() == (-np.einsum("ij,ij->i", expected, tri[:, 0])).tobytes()
+
+
+def test_draws_are_one_generators_batches_in_turn():
+    from procmem.core.plane import _draws
+
+    rng = np.random.default_rng(5)
+    expected = [rng.integers(0, 97, size=(4, 3)) for _ in range(3)]
+    for _ in range(2):  # the second time the first batch comes from the cache
+        draws = _draws(97, 5, 4)
+        for batch in expected:
+            np.testing.assert_array_equal(next(draws), batch)

@@ -23,12 +23,12 @@ def _kernel(radius: int, sigma_space: float, sigma_color: float) -> tuple[np.nda
     return np.stack([dy.ravel(), dx.ravel()]), spatial, color
 
 
-@functools.cache
-def _pair_weights(sigma_color: float) -> np.ndarray:
-    """Colour weight of every (centre grey, neighbour grey) pair, at index centre * 256 + neighbour."""
-    color = _kernel(0, 1.0, sigma_color)[2]
-    g = np.arange(256)
-    return color[np.abs(g[:, None] - g[None, :])].ravel()
+def _color_weights(grey: np.ndarray, centre: np.ndarray, sigma_color: float) -> np.ndarray:
+    """float32 colour weight of each neighbour's grey level ``grey`` (offset, hole) against its
+    hole's ``centre`` level, looked up by grey difference; OpenCV's absdiff and table lookup
+    take a fraction of the time of numpy's widening subtraction and fancy indexing."""
+    diff = cv2.absdiff(grey, np.broadcast_to(centre, grey.shape).copy())
+    return cv2.LUT(diff, _kernel(0, 1.0, sigma_color)[2])
 
 
 def column_sums(rows: np.ndarray) -> np.ndarray:
@@ -79,8 +79,7 @@ def fill_holes(
     centre = holes + (holes // w) * (2 * r) + (r * wp + r)
     idx = (offsets[0] * wp + offsets[1])[:, None] + centre[None, :]
     dq = np.take(dpad, idx)
-    pairs = np.take(gpad, idx) + (gpad[centre].astype(np.intp) << 8)[None, :]
-    weight = np.take(_pair_weights(sigma_color), pairs)
+    weight = _color_weights(np.take(gpad, idx), gpad[centre], sigma_color)
     weight *= spatial[:, None]
     weight *= dq > 0
     den = column_sums(weight)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,6 +87,27 @@ def _planes(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return normals, -np.einsum("ij,ij->i", normals, first)
 
 
+@functools.lru_cache(maxsize=4096)
+def _first_batch(n: int, seed: int, batch: int) -> np.ndarray:
+    """The first batch of point-index triples a generator seeded ``seed`` draws from ``n`` points.
+
+    Creating the generator costs as much as scoring a batch, and on a table one batch is
+    nearly always all RANSAC needs, so the first draws are kept per point count (a few KB each).
+    """
+    tri = np.random.default_rng(seed).integers(0, n, size=(batch, 3))
+    tri.flags.writeable = False
+    return tri
+
+
+def _draws(n: int, seed: int, batch: int) -> Iterator[np.ndarray]:
+    """Batches of index triples: the cached first one, then the same generator's next draws."""
+    yield _first_batch(n, seed, batch)
+    rng = np.random.default_rng(seed)
+    rng.integers(0, n, size=(batch, 3))  # past the first batch
+    while True:
+        yield rng.integers(0, n, size=(batch, 3))
+
+
 def fit_plane(
     points: np.ndarray,
     *,
@@ -101,11 +123,11 @@ def fit_plane(
     n = len(points)
     if n < max(min_points, 3):
         return None
-    rng = np.random.default_rng(seed)
+    draws = _draws(n, seed, batch)
     best_count, best = 0, None
     iterations, needed = 0, float(max_iterations)
     while iterations < min(needed, max_iterations):
-        tri = points[rng.integers(0, n, size=(batch, 3))]
+        tri = points[next(draws)]
         normals, offsets = _planes(tri)
         iterations += batch
         if not len(normals):
