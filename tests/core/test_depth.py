@@ -46,6 +46,17 @@ def test_depth_edges_mark_the_far_side_only():
     assert not depth_edges(np.full((4, 6), 0.8, np.float32)).any()
 
 
+def test_depth_edges_ignore_missing_depth_and_small_jumps():
+    depth = np.full((3, 5), 1.0, np.float32)
+    depth[1, 2] = 0.0  # no return: its valid neighbours are not cut
+    depth[:, 4] = 1.029  # 2.9 cm farther, under 1 cm + 2 % of 1 m: no jump
+    edges = depth_edges(depth)
+    assert not edges[depth > 0].any()
+    depth[:, 4] = 1.031  # 3.1 cm: a jump, marked on the far side
+    edges = depth_edges(depth)
+    assert edges[:, 4].all() and edges[depth > 0].sum() == 3
+
+
 def test_height_steps_mark_the_lower_side_of_a_step():
     from procmem.core.depth import height_steps
 

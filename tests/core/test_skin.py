@@ -58,3 +58,6 @@ def test_largest_blob_in_its_window_matches_labelling_the_whole_image():
         blob = largest_blob(mask, min_area=1)
         assert blob is not None and np.array_equal(blob.mask, labels == k)
         assert blob.box == stats[k, :4].tolist() and blob.area == stats[k, 4]
+        x, y, w, h = cv2.boundingRect(mask)  # a window holding every set pixel gives the same blob
+        near = largest_blob(mask, min_area=1, near=(slice(max(y - 1, 0), y + h + 2), slice(x, x + w)))
+        assert near is not None and np.array_equal(near.mask, blob.mask) and near.box == blob.box

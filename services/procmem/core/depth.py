@@ -92,23 +92,23 @@ def fill_holes(
 def depth_edges(depth: np.ndarray, *, absolute: float = 0.01, relative: float = 0.02) -> np.ndarray:
     """Boolean mask of the farther pixel of every 4-neighbour pair whose depths jump.
 
-    A jump is larger than ``absolute + relative * z`` metres; marking only the far side cuts an
-    object from the hand or arm in front of it while leaving the front surface whole.
+    A jump is larger than ``absolute + relative * z`` metres, z the nearer depth; marking only
+    the far side cuts an object from the hand or arm in front of it while leaving the front
+    surface whole. Each pixel's reach ``z + absolute + relative * z`` is computed once (infinite
+    for no return, which then neither marks nor is marked), so every pair costs one comparison
+    per direction.
     """
     z = np.asarray(depth, np.float32)
-    valid = z > 0
+    reach = z * np.float32(1.0 + relative)
+    reach += np.float32(absolute)
+    reach[z <= 0] = np.inf
     edges = np.zeros(z.shape, bool)
-    rel, base = np.float32(relative), np.float32(absolute)
-    for a, b, va, vb, ea, eb in (
-        (z[:-1], z[1:], valid[:-1], valid[1:], edges[:-1], edges[1:]),
-        (z[:, :-1], z[:, 1:], valid[:, :-1], valid[:, 1:], edges[:, :-1], edges[:, 1:]),
+    for a, b, ra, rb, ea, eb in (
+        (z[:-1], z[1:], reach[:-1], reach[1:], edges[:-1], edges[1:]),
+        (z[:, :-1], z[:, 1:], reach[:, :-1], reach[:, 1:], edges[:, :-1], edges[:, 1:]),
     ):
-        diff = a - b
-        thr = np.minimum(a, b)
-        thr *= rel
-        thr += base
-        ea |= (diff > thr) & vb  # a is farther
-        eb |= (np.negative(diff, out=diff) > thr) & va
+        ea |= a > rb  # a is farther
+        eb |= b > ra
     return edges
 
 
@@ -118,13 +118,13 @@ def height_steps(heights: np.ndarray, step: float, reach: int = 1) -> np.ndarray
     something standing against something else, which a depth jump along the ray misses when
     seen from above. (Comparing pixels two apart also cut sloped faces and split objects.)"""
     h = np.asarray(heights, np.float32)
+    raised = h + np.float32(step)  # a pixel is a step's foot when its neighbour is higher than this
     steps = np.zeros(h.shape, bool)
-    s = np.float32(step)
     r = reach
-    for diff, upper, lower in (
-        (h[:-r] - h[r:], steps[r:], steps[:-r]),
-        (h[:, :-r] - h[:, r:], steps[:, r:], steps[:, :-r]),
+    for a, b, ra, rb, sa, sb in (
+        (h[:-r], h[r:], raised[:-r], raised[r:], steps[:-r], steps[r:]),
+        (h[:, :-r], h[:, r:], raised[:, :-r], raised[:, r:], steps[:, :-r], steps[:, r:]),
     ):
-        upper |= diff > s
-        lower |= np.negative(diff, out=diff) > s
+        sb |= a > rb
+        sa |= b > ra
     return steps

@@ -23,7 +23,7 @@ import numpy as np
 from procmem import messages
 from procmem.core.depth import depth_edges, fill_holes, height_steps
 from procmem.core.plane import Intrinsics, Plane, fit_plane, heights, rays, sample_points
-from procmem.core.skin import Blob, SkinHistogram, even_window, largest_blob, skin_rule
+from procmem.core.skin import SQUARE3, Blob, SkinHistogram, even_window, largest_blob, skin_rule
 from procmem.errors import SchemaError
 from procmem.frames import bgr_of, frame_arrays
 
@@ -285,7 +285,7 @@ def _split_plates(
         if np.count_nonzero(hk > base + params.step) < min_area:
             continue
         above = own & (h[sl] > base + band)
-        on = cv2.morphologyEx(above.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
+        on = cv2.morphologyEx(above.astype(np.uint8), cv2.MORPH_OPEN, SQUARE3).astype(bool)
         if np.count_nonzero(on) < min_area:
             continue
         window = labels[sl]
@@ -320,20 +320,24 @@ def segment(
         return Segmentation(status="no_plane")
     h = heights(depth, plane, intr)
     lifted = h > params.min_height
-    above = (
-        lifted & (h < params.max_height) & _table_region(h, 2 * params.plane_threshold, params.stride * scale)
-    )
-    free, skin_mask = _cuts_and_skin(bgr, depth, h, lifted, params.step, skin)
+    # everything after this happens where something stands above the table: in the bounding
+    # box of ``lifted``, grown by a pixel so that the cuts there see all their neighbours
+    x, y, w, hh = cv2.boundingRect(lifted.view(np.uint8))
+    near = even_window(x, y, w, hh, margin=1)
+    hull = _table_region(h, 2 * params.plane_threshold, params.stride * scale)
+    above = np.zeros(h.shape, bool)
+    above[near] = lifted[near] & (h[near] < params.max_height) & hull[near]
+    free, skin_mask = _cuts_and_skin(bgr, depth, h, lifted, near, params.step, skin)
     area_scale = scale * scale
-    blob = largest_blob(skin_mask, min_area=params.hand_min_area * area_scale)
+    blob = largest_blob(skin_mask, min_area=params.hand_min_area * area_scale, near=near)
     hand, ring = None, None
     if blob is not None:
         box, local = _hand_part(blob, depth, intr, params.hand_length)
         hand = _region(local, box, int(local.sum()), depth, h, grey, intr)
         k = 2 * params.hand_margin * scale + 1
         margin, ring = _hand_zones(blob, k, k + 4 * scale)
-        free &= ~margin
-    objects = _objects(above & free, ring, depth, h, grey, intr, params)
+        free &= ~margin[near]
+    objects = _objects(above[near] & free, near, ring, depth, h, grey, intr, params)
     return Segmentation(status="ok", plane=plane, objects=objects, hand=hand, above=above, heights=h)
 
 
@@ -365,21 +369,19 @@ def _cuts_and_skin(
     depth: np.ndarray,
     h: np.ndarray,
     lifted: np.ndarray,
+    near: Window,
     step: float,
     skin: SkinHistogram | None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Pixels on no depth or height cut (``free``), and the uint8 skin mask of lifted, free pixels.
+    """Pixels of window ``near`` on no depth or height cut (``free``, window-sized), and the
+    image-sized uint8 skin mask of lifted, free pixels.
 
     Both matter only where something stands above the table (a hand is above it; wooden
-    tabletops are not), so they are computed inside the bounding box of ``lifted`` alone, grown
-    by a pixel so that the cuts there see all their neighbours; ``free`` is True outside it.
+    tabletops are not), so they are computed inside ``near``, the bounding box of ``lifted``.
     """
-    x, y, w, hh = cv2.boundingRect(lifted.view(np.uint8))
-    near = even_window(x, y, w, hh, margin=1)
-    free = np.ones(h.shape, bool)
-    free[near] = ~(depth_edges(depth[near]) | height_steps(h[near], step))
+    free = ~(depth_edges(depth[near]) | height_steps(h[near], step))
     skin_near = skin.mask(bgr[near]) if skin is not None else skin_rule(bgr[near])
-    skin_near *= lifted[near] & free[near]
+    skin_near *= lifted[near] & free
     skin_mask = np.zeros(h.shape, np.uint8)
     skin_mask[near] = skin_near
     return free, skin_mask
@@ -387,6 +389,7 @@ def _cuts_and_skin(
 
 def _objects(
     free: np.ndarray,
+    near: Window,
     ring: np.ndarray | None,
     depth: np.ndarray,
     h: np.ndarray,
@@ -394,15 +397,18 @@ def _objects(
     intr: Intrinsics,
     params: SegmentParams,
 ) -> list[Region]:
-    """Object regions (largest first) of the above-table, uncut mask ``free``: opened, split into
-    4-connected components, arm pieces dropped and nested parts grouped.
+    """Object regions (largest first) of the above-table, uncut mask ``free`` of window ``near``
+    (nothing is set outside it): opened, split into 4-connected components, arm pieces dropped
+    and nested parts grouped.
 
     All of it happens inside the bounding box of ``free``, grown by a pixel so that the 3x3
     opening there equals the opening of the whole image.
     """
     x, y, w, hh = cv2.boundingRect(free.view(np.uint8))
-    window = even_window(x, y, w, hh, margin=1)
-    mask = cv2.morphologyEx(free[window].view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    window = even_window(x + near[1].start, y + near[0].start, w, hh, margin=1)
+    (ny, nx), (wy, wx) = (near[0].start, near[1].start), window  # ``window`` lies inside ``near``
+    inner = free[wy.start - ny : wy.stop - ny, wx.start - nx : wx.stop - nx]
+    mask = cv2.morphologyEx(inner.view(np.uint8), cv2.MORPH_OPEN, SQUARE3)
     labels, stats = _components(mask)
     hw = h[window]
     arm = _arm_labels(

@@ -16,6 +16,8 @@ YCRCB_LOW = np.array([0, 133, 77], np.uint8)
 """Lower (Y, Cr, Cb) bounds; OpenCV's channel order is Y, Cr, Cb."""
 YCRCB_HIGH = np.array([255, 173, 127], np.uint8)
 BINS = 32
+SQUARE3 = np.ones((3, 3), np.uint8)
+"""The 3x3 structuring element of the openings (made once, not per call)."""
 
 
 def skin_rule(bgr: np.ndarray) -> np.ndarray:
@@ -85,14 +87,19 @@ def even_window(x: int, y: int, w: int, h: int, margin: int = 0) -> tuple[slice,
     return slice(y0 & ~1, y + h + margin), slice(x0 & ~1, x + w + margin)
 
 
-def largest_blob(mask: np.ndarray, *, min_area: int) -> Blob | None:
-    """The largest 8-connected region of a uint8 mask after a 3x3 opening, if big enough."""
-    x, y, w, h = cv2.boundingRect(mask)
+def largest_blob(mask: np.ndarray, *, min_area: int, near: tuple[slice, slice] | None = None) -> Blob | None:
+    """The largest 8-connected region of a uint8 mask after a 3x3 opening, if big enough.
+
+    ``near``: a window (slices with explicit starts) known to hold every set pixel, so that
+    finding them does not scan the whole mask.
+    """
+    rows, cols = near if near is not None else (slice(0, None), slice(0, None))
+    x, y, w, h = cv2.boundingRect(mask[rows, cols])
     if w == 0:
         return None
     # open and label around the set pixels only; the one-pixel margin keeps the opening exact
-    rows, cols = even_window(x, y, w, h, margin=1)
-    opened = cv2.morphologyEx(mask[rows, cols], cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    rows, cols = even_window(x + cols.start, y + rows.start, w, h, margin=1)
+    opened = cv2.morphologyEx(mask[rows, cols], cv2.MORPH_OPEN, SQUARE3)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
     if n <= 1:
         return None
