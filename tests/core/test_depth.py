@@ -68,18 +68,6 @@ def test_height_steps_mark_the_lower_side_of_a_step():
     assert not height_steps(ramp, 0.012).any()
 
 
-def test_column_sums_add_in_numpys_row_sum_order():
-    from procmem.core.depth import column_sums
-
-    rng = np.random.default_rng(2)
-    for n in (3, 9, 25, 49, 130):
-        rows = (rng.random((n, 500)) * rng.random((1, 500)) * 10.0 ** rng.integers(-3, 4, (n, 1))).astype(
-            np.float32
-        )
-        assert column_sums(rows).tobytes() == np.ascontiguousarray(rows.T).sum(axis=1).tobytes()
-    assert column_sums(np.array([[1.0], [2.0], [3.0]] * 3, np.float32)).tolist() == [18.0]
-
-
 def test_color_weights_follow_the_grey_difference():
     from procmem.core.depth import _color_weights
 

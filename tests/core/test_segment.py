@@ -84,3 +84,33 @@ def test_component_statistics_match_opencvs():
         mine, mine_stats = _components(mask)
         assert np.array_equal(mine, labels) and np.array_equal(mine_stats[1:], stats[1:])
         assert mine_stats[0].tolist() == [0, 0, shape[1], shape[0], stats[0, 4]]
+
+
+def test_region_statistics_of_a_known_bar():
+    from procmem.core.plane import rays
+    from procmem.core.segment import _region, _table_region
+
+    rng = np.random.default_rng(2)
+    depth = rng.uniform(0.7, 0.9, (240, 320)).astype(np.float32)
+    h = rng.uniform(0.0, 0.1, (240, 320)).astype(np.float32)
+    grey = rng.integers(0, 256, (240, 320), dtype=np.uint8)
+    box = [100, 50, 40, 12]
+    mask = np.zeros((12, 40), bool)
+    mask[4:8, :] = True  # a horizontal bar: major axis at 0 degrees
+    r = _region(mask, box, int(mask.sum()), depth, h, grey, QVGA, base=0.01)
+    sl = (slice(50, 62), slice(100, 140))
+    xn, yn = rays(240, 320, QVGA)
+    zs = depth[sl][mask].astype(np.float64)
+    expected = [float(xn[sl][mask] @ zs) / len(zs), float(yn[sl][mask] @ zs) / len(zs), zs.mean()]
+    np.testing.assert_allclose(r.centroid, expected, rtol=1e-6)
+    assert r.height == float(h[sl][mask].max()) - 0.01
+    assert r.angle == 0.0 and r.patch.shape == (32, 32)
+    diagonal = _region(np.eye(12, dtype=bool), [0, 0, 12, 12], 12, depth, h, grey, QVGA)
+    assert abs(diagonal.angle - 45.0) < 1e-9  # y down: the main diagonal is at +45 degrees
+    # the table hull drawn in a window is the window of the hull drawn on the whole image
+    ys, xs = np.mgrid[:240, :320]
+    table = np.where(xs > ys + 40, 0.0, 0.05).astype(np.float32)  # on the plane: a triangle
+    whole = _table_region(table, 0.02, 8, (slice(0, None), slice(0, None)))
+    window = (slice(30, 200), slice(40, 300))
+    assert whole[window].any() and not whole[window].all()
+    assert np.array_equal(_table_region(table, 0.02, 8, window), whole[window])

@@ -31,24 +31,6 @@ def _color_weights(grey: np.ndarray, centre: np.ndarray, sigma_color: float) -> 
     return cv2.LUT(diff, _kernel(0, 1.0, sigma_color)[2])
 
 
-def column_sums(rows: np.ndarray) -> np.ndarray:
-    """``rows.sum(axis=0)`` of an (n, N) float array, added in the order numpy's pairwise sum
-    adds each row of the transposed (N, n) array (8 running sums combined as a tree, then the
-    rest in turn), so it is bit-identical to ``rows.T.sum(axis=1)`` while every addition runs
-    over N values at once instead of n."""
-    n = len(rows)
-    if not 8 <= n <= 128:  # numpy's plain loop or its recursive split
-        return np.ascontiguousarray(rows.T).sum(axis=1)
-    acc = rows[:8].copy()
-    for i in range(8, n - n % 8, 8):
-        acc += rows[i : i + 8]
-    pairs = acc[0::2] + acc[1::2]
-    total = (pairs[0] + pairs[1]) + (pairs[2] + pairs[3])
-    for i in range(n - n % 8, n):
-        total += rows[i]
-    return total
-
-
 def fill_holes(
     depth: np.ndarray,
     grey: np.ndarray,
@@ -80,10 +62,10 @@ def fill_holes(
     idx = (offsets[0] * wp + offsets[1])[:, None] + centre[None, :]
     dq = np.take(dpad, idx)
     weight = _color_weights(np.take(gpad, idx), gpad[centre], sigma_color)
-    weight *= spatial[:, None]
     weight *= dq > 0
-    den = column_sums(weight)
-    num = column_sums(np.multiply(weight, dq, out=dq))
+    # the spatial weights as one matrix-vector product per sum (BLAS) over the offsets
+    den = spatial @ weight
+    num = spatial @ np.multiply(weight, dq, out=dq)
     filled = np.divide(num, den, out=np.zeros_like(num), where=den > 0)
     out.ravel()[holes] = filled
     return out

@@ -113,13 +113,17 @@ def fit_plane(
     *,
     threshold: float = 0.01,
     probability: float = 0.999,
-    batch: int = 25,
+    batch: int = 12,
     max_iterations: int = 1000,
     min_points: int = 30,
     min_inlier_fraction: float = 0.15,
     seed: int = 0,
 ) -> Plane | None:
-    """The dominant plane of ``points`` (N, 3), or None when too few points support one."""
+    """The dominant plane of ``points`` (N, 3), or None when too few points support one.
+
+    ``batch`` 12: with a table's inlier ratio (~0.8) the stopping rule asks for ~11 hypotheses,
+    so one batch usually ends the loop; a larger batch only scores hypotheses nobody needs.
+    """
     n = len(points)
     if n < max(min_points, 3):
         return None
@@ -163,5 +167,5 @@ def heights(depth: np.ndarray, plane: Plane, intr: Intrinsics) -> np.ndarray:
     xn, yn = rays(depth.shape[0], depth.shape[1], intr)
     a, b, c = (np.float32(v) for v in plane.normal)
     # a * x/z + b * y/z + c per pixel, as a sum of a row and a column term
-    scale = (a * xn[:1] + b * yn[:, :1]) + c
+    scale = (a * xn[:1] + c) + b * yn[:, :1]
     return depth * scale + np.float32(plane.d) * (depth > 0).view(np.uint8)

@@ -15,6 +15,7 @@ the same as over whole images.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import cv2
@@ -84,8 +85,8 @@ def _scale(width: int) -> int:
 
 def _angle(mask: np.ndarray) -> float:
     """Major-axis orientation in degrees in [-90, 90), x to the right, y down."""
-    m = cv2.moments(mask.view(np.uint8), binaryImage=True)
-    theta = 0.5 * np.degrees(np.arctan2(2.0 * m["mu11"], m["mu20"] - m["mu02"]))
+    m = cv2.moments(mask.view(np.uint8))  # 0/1 pixels: the binary moments, by a faster path
+    theta = 0.5 * math.degrees(math.atan2(2.0 * m["mu11"], m["mu20"] - m["mu02"]))  # numpy's, cheaper
     return float(theta - 180.0 if theta >= 90.0 else theta)
 
 
@@ -103,25 +104,29 @@ def _region(
     x, y, w, hh = box
     sl = (slice(y, y + hh), slice(x, x + w))
     m = mask  # the region's mask inside its box: pixels above the table, so all with depth
-    zs = depth[sl][m]
-    if len(zs):
+    if area:
+        # the rays' x/z depends on the column only and y/z on the row only, so the centroid
+        # comes from the masked depth's column and row sums (no gathers of the mask's pixels)
         xn, yn = rays(depth.shape[0], depth.shape[1], intr)
+        zm = depth[sl] * m
+        columns, rows = np.add.reduce(zm, axis=0), np.add.reduce(zm, axis=1)
         centroid = [
-            float(np.dot(xn[sl][m], zs)) / len(zs),
-            float(np.dot(yn[sl][m], zs)) / len(zs),
-            float(np.float32(float(np.add.reduce(zs)) / len(zs))),  # zs.mean() without its overhead
+            float(np.dot(columns, xn[0, x : x + w])) / area,
+            float(np.dot(rows, yn[y : y + hh, 0])) / area,
+            float(np.float32(float(np.add.reduce(columns)) / area)),
         ]
-        top = float(np.maximum.reduce(h[sl][m])) - base
+        top = cv2.minMaxLoc(h[sl], m.view(np.uint8))[1] - base
     else:
         centroid, top = [0.0, 0.0, 0.0], 0.0
     patch = cv2.resize(grey[sl], (PATCH, PATCH), interpolation=cv2.INTER_AREA)
     return Region(box=box, area=area, centroid=centroid, height=top, angle=_angle(m), patch=patch, mask=m)
 
 
-def _table_region(h: np.ndarray, threshold: float, stride: int) -> np.ndarray:
-    """Image region of the table: the convex hull of its inlier pixels on the sampling grid."""
+def _table_region(h: np.ndarray, threshold: float, stride: int, window: Window) -> np.ndarray:
+    """Image region of the table inside ``window``: the convex hull of its inlier pixels on the
+    sampling grid (drawn in the window only, which is all the caller looks at)."""
     inlier = np.abs(h[stride // 2 :: stride, stride // 2 :: stride]) < threshold
-    hull = np.zeros(h.shape, np.uint8)
+    hull = np.zeros(h[window].shape, np.uint8)
     if np.count_nonzero(inlier) < 3:
         return hull.view(bool)
     # the hull of each grid row's outermost inliers is the hull of them all, and much cheaper
@@ -130,7 +135,8 @@ def _table_region(h: np.ndarray, threshold: float, stride: int) -> np.ndarray:
     right = inlier.shape[1] - 1 - inlier[rows, ::-1].argmax(axis=1)
     xs, ys = np.concatenate([left, right]), np.concatenate([rows, rows])
     pts = (np.stack([xs, ys], axis=1) * stride + stride // 2).astype(np.int32)
-    cv2.fillConvexPoly(hull, cv2.convexHull(pts), 1)
+    origin = np.array([window[1].start, window[0].start], np.int32)
+    cv2.fillConvexPoly(hull, cv2.convexHull(pts) - origin, 1)
     return hull.view(bool)
 
 
@@ -161,7 +167,7 @@ def _arm_labels(
     arm = set()
     for k in border[border > 0]:
         sl = (slice(y[k], y[k] + hh[k]), slice(x[k], x[k] + w[k]))
-        if k in touching or h[sl][labels[sl] == k].min() > floating:
+        if k in touching or cv2.minMaxLoc(h[sl], (labels[sl] == k).view(np.uint8))[0] > floating:
             arm.add(int(k))
     return arm
 
@@ -230,7 +236,7 @@ def _nested_groups(
     def top(k: int) -> float:
         x, y, w, hh = boxes[k]
         window = (slice(y, y + hh), slice(x, x + w))
-        return float(h[window][labels[window] == k].max())
+        return cv2.minMaxLoc(h[window], (labels[window] == k).view(np.uint8))[1]
 
     groups: list[list[int]] = []
     tops: dict[int, float] = {}  # computed only for components that need comparing
@@ -269,17 +275,17 @@ def _split_plates(
     band = params.step / 2
     rows = [stats]
     bases: dict[int, float] = {}
+    # pixels at most ``plate`` above the table, counted per label in one pass: most regions
+    # (anything taller than a plate) fail the first test below without a look at their pixels
+    low_counts = np.bincount(labels[h <= params.plate], minlength=len(stats)).tolist()
     for k in ks:
         x, y, w, hh, area = stats[k, :5]
-        if area < 2 * min_area:  # half of it flat and min_area above
+        if area < 2 * min_area or 2 * low_counts[k] < area:  # half of it flat and min_area above
             continue
         sl = (slice(y, y + hh), slice(x, x + w))
         own = labels[sl] == k
         hk = h[sl][own]
-        low = hk[hk <= params.plate]
-        if 2 * len(low) < len(hk):
-            continue
-        base = float(np.median(low))
+        base = float(np.median(hk[hk <= params.plate]))
         if 2 * np.count_nonzero(np.abs(hk - base) <= band) < len(hk):
             continue
         if np.count_nonzero(hk > base + params.step) < min_area:
@@ -324,9 +330,9 @@ def segment(
     # box of ``lifted``, grown by a pixel so that the cuts there see all their neighbours
     x, y, w, hh = cv2.boundingRect(lifted.view(np.uint8))
     near = even_window(x, y, w, hh, margin=1)
-    hull = _table_region(h, 2 * params.plane_threshold, params.stride * scale)
+    hull = _table_region(h, 2 * params.plane_threshold, params.stride * scale, near)
     above = np.zeros(h.shape, bool)
-    above[near] = lifted[near] & (h[near] < params.max_height) & hull[near]
+    above[near] = lifted[near] & (h[near] < params.max_height) & hull
     free, skin_mask = _cuts_and_skin(bgr, depth, h, lifted, near, params.step, skin)
     area_scale = scale * scale
     blob = largest_blob(skin_mask, min_area=params.hand_min_area * area_scale, near=near)
