@@ -242,11 +242,15 @@ def _nested_groups(
     tops: dict[int, float] = {}  # computed only for components that need comparing
     for k in order:
         x, y, w, hh = boxes[k]
+        x1, y1 = x + w, y + hh
         for g in groups:
             gx, gy, gw, gh = boxes[g[0]]
-            iw = min(x + w, gx + gw) - max(x, gx)
-            ih = min(y + hh, gy + gh) - max(y, gy)
-            if iw > 0 and ih > 0 and iw * ih >= inside * w * hh:
+            gx1, gy1 = gx + gw, gy + gh
+            if gx >= x1 or gy >= y1 or gx1 <= x or gy1 <= y:
+                continue  # disjoint boxes (most pairs): no overlap to measure
+            iw = (x1 if x1 < gx1 else gx1) - (x if x > gx else gx)
+            ih = (y1 if y1 < gy1 else gy1) - (y if y > gy else gy)
+            if iw * ih >= inside * w * hh:
                 for c in (k, g[0]):
                     if c not in tops:
                         tops[c] = top(c)
@@ -428,12 +432,16 @@ def _objects(
     rows = stats.tolist()  # plain ints: cheaper than numpy scalars for a few boxes
     objects = []
     for group in _nested_groups(stats, order, labels, hw):
-        area = sum(rows[k][4] for k in group)
+        if len(group) == 1:  # most regions: no generator expressions needed
+            x0, y0, w, hh, area = rows[group[0]]
+            x1, y1 = x0 + w, y0 + hh
+        else:
+            area = sum(rows[k][4] for k in group)
+            x0, y0 = min(rows[k][0] for k in group), min(rows[k][1] for k in group)
+            x1 = max(rows[k][0] + rows[k][2] for k in group)
+            y1 = max(rows[k][1] + rows[k][3] for k in group)
         if area < min_area:
             continue
-        x0, y0 = min(rows[k][0] for k in group), min(rows[k][1] for k in group)
-        x1 = max(rows[k][0] + rows[k][2] for k in group)
-        y1 = max(rows[k][1] + rows[k][3] for k in group)
         part = labels[y0:y1, x0:x1]
         local = part == group[0] if len(group) == 1 else np.isin(part, group)
         box = [x0 + ox, y0 + oy, x1 - x0, y1 - y0]
