@@ -74,7 +74,7 @@ def test_rgb_and_bgr_frames_agree_and_output_is_deterministic():
 def test_component_statistics_match_opencvs():
     import cv2
 
-    from procmem.core.segment import _components
+    from procmem.core.regions import _components
 
     rng = np.random.default_rng(6)
     for _ in range(50):
@@ -88,7 +88,8 @@ def test_component_statistics_match_opencvs():
 
 def test_region_statistics_of_a_known_bar():
     from procmem.core.plane import rays
-    from procmem.core.segment import _region, _table_region
+    from procmem.core.regions import region
+    from procmem.core.segment import _table_region
 
     rng = np.random.default_rng(2)
     depth = rng.uniform(0.7, 0.9, (240, 320)).astype(np.float32)
@@ -97,7 +98,7 @@ def test_region_statistics_of_a_known_bar():
     box = [100, 50, 40, 12]
     mask = np.zeros((12, 40), bool)
     mask[4:8, :] = True  # a horizontal bar: major axis at 0 degrees
-    r = _region(mask, box, int(mask.sum()), depth, h, grey, QVGA, base=0.01)
+    r = region(mask, box, int(mask.sum()), depth, h, grey, QVGA, base=0.01)
     sl = (slice(50, 62), slice(100, 140))
     xn, yn = rays(240, 320, QVGA)
     zs = depth[sl][mask].astype(np.float64)
@@ -105,7 +106,7 @@ def test_region_statistics_of_a_known_bar():
     np.testing.assert_allclose(r.centroid, expected, rtol=1e-6)
     assert r.height == float(h[sl][mask].max()) - 0.01
     assert r.angle == 0.0 and r.patch.shape == (32, 32)
-    diagonal = _region(np.eye(12, dtype=bool), [0, 0, 12, 12], 12, depth, h, grey, QVGA)
+    diagonal = region(np.eye(12, dtype=bool), [0, 0, 12, 12], 12, depth, h, grey, QVGA)
     assert abs(diagonal.angle - 45.0) < 1e-9  # y down: the main diagonal is at +45 degrees
     # the table hull drawn in a window is the window of the hull drawn on the whole image
     ys, xs = np.mgrid[:240, :320]
