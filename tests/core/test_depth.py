@@ -46,6 +46,17 @@ def test_depth_edges_mark_the_far_side_only():
     assert not depth_edges(np.full((4, 6), 0.8, np.float32)).any()
 
 
+def test_depth_edges_ignore_missing_depth_and_small_jumps():
+    depth = np.full((3, 5), 1.0, np.float32)
+    depth[1, 2] = 0.0  # no return: its valid neighbours are not cut
+    depth[:, 4] = 1.029  # 2.9 cm farther, under 1 cm + 2 % of 1 m: no jump
+    edges = depth_edges(depth)
+    assert not edges[depth > 0].any()
+    depth[:, 4] = 1.031  # 3.1 cm: a jump, marked on the far side
+    edges = depth_edges(depth)
+    assert edges[:, 4].all() and edges[depth > 0].sum() == 3
+
+
 def test_height_steps_mark_the_lower_side_of_a_step():
     from procmem.core.depth import height_steps
 
@@ -57,13 +68,13 @@ def test_height_steps_mark_the_lower_side_of_a_step():
     assert not height_steps(ramp, 0.012).any()
 
 
-def test_column_sums_add_in_numpys_row_sum_order():
-    from procmem.core.depth import column_sums
+def test_color_weights_follow_the_grey_difference():
+    from procmem.core.depth import _color_weights
 
-    rng = np.random.default_rng(2)
-    for n in (3, 9, 25, 49, 130):
-        rows = (rng.random((n, 500)) * rng.random((1, 500)) * 10.0 ** rng.integers(-3, 4, (n, 1))).astype(
-            np.float32
-        )
-        assert column_sums(rows).tobytes() == np.ascontiguousarray(rows.T).sum(axis=1).tobytes()
-    assert column_sums(np.array([[1.0], [2.0], [3.0]] * 3, np.float32)).tolist() == [18.0]
+    grey = np.array([[0, 10, 255], [100, 100, 0]], np.uint8)  # (offset, hole)
+    centre = np.array([0, 100, 255], np.uint8)
+    expected = np.exp(-(np.abs(grey.astype(np.float32) - centre) ** 2) / (2.0 * 12.0**2))
+    weights = _color_weights(grey, centre, 12.0)
+    assert weights.dtype == np.float32 and weights.shape == (2, 3)
+    np.testing.assert_allclose(weights, expected, rtol=1e-6)
+    assert weights[0, 0] == weights[1, 1] == 1.0  # zero difference

@@ -23,30 +23,12 @@ def _kernel(radius: int, sigma_space: float, sigma_color: float) -> tuple[np.nda
     return np.stack([dy.ravel(), dx.ravel()]), spatial, color
 
 
-@functools.cache
-def _pair_weights(sigma_color: float) -> np.ndarray:
-    """Colour weight of every (centre grey, neighbour grey) pair, at index centre * 256 + neighbour."""
-    color = _kernel(0, 1.0, sigma_color)[2]
-    g = np.arange(256)
-    return color[np.abs(g[:, None] - g[None, :])].ravel()
-
-
-def column_sums(rows: np.ndarray) -> np.ndarray:
-    """``rows.sum(axis=0)`` of an (n, N) float array, added in the order numpy's pairwise sum
-    adds each row of the transposed (N, n) array (8 running sums combined as a tree, then the
-    rest in turn), so it is bit-identical to ``rows.T.sum(axis=1)`` while every addition runs
-    over N values at once instead of n."""
-    n = len(rows)
-    if not 8 <= n <= 128:  # numpy's plain loop or its recursive split
-        return np.ascontiguousarray(rows.T).sum(axis=1)
-    acc = rows[:8].copy()
-    for i in range(8, n - n % 8, 8):
-        acc += rows[i : i + 8]
-    pairs = acc[0::2] + acc[1::2]
-    total = (pairs[0] + pairs[1]) + (pairs[2] + pairs[3])
-    for i in range(n - n % 8, n):
-        total += rows[i]
-    return total
+def _color_weights(grey: np.ndarray, centre: np.ndarray, sigma_color: float) -> np.ndarray:
+    """float32 colour weight of each neighbour's grey level ``grey`` (offset, hole) against its
+    hole's ``centre`` level, looked up by grey difference; OpenCV's absdiff and table lookup
+    take a fraction of the time of numpy's widening subtraction and fancy indexing."""
+    diff = cv2.absdiff(grey, np.broadcast_to(centre, grey.shape).copy())
+    return cv2.LUT(diff, _kernel(0, 1.0, sigma_color)[2])
 
 
 def fill_holes(
@@ -79,12 +61,11 @@ def fill_holes(
     centre = holes + (holes // w) * (2 * r) + (r * wp + r)
     idx = (offsets[0] * wp + offsets[1])[:, None] + centre[None, :]
     dq = np.take(dpad, idx)
-    pairs = np.take(gpad, idx) + (gpad[centre].astype(np.intp) << 8)[None, :]
-    weight = np.take(_pair_weights(sigma_color), pairs)
-    weight *= spatial[:, None]
+    weight = _color_weights(np.take(gpad, idx), gpad[centre], sigma_color)
     weight *= dq > 0
-    den = column_sums(weight)
-    num = column_sums(np.multiply(weight, dq, out=dq))
+    # the spatial weights as one matrix-vector product per sum (BLAS) over the offsets
+    den = spatial @ weight
+    num = spatial @ np.multiply(weight, dq, out=dq)
     filled = np.divide(num, den, out=np.zeros_like(num), where=den > 0)
     out.ravel()[holes] = filled
     return out
@@ -93,23 +74,23 @@ def fill_holes(
 def depth_edges(depth: np.ndarray, *, absolute: float = 0.01, relative: float = 0.02) -> np.ndarray:
     """Boolean mask of the farther pixel of every 4-neighbour pair whose depths jump.
 
-    A jump is larger than ``absolute + relative * z`` metres; marking only the far side cuts an
-    object from the hand or arm in front of it while leaving the front surface whole.
+    A jump is larger than ``absolute + relative * z`` metres, z the nearer depth; marking only
+    the far side cuts an object from the hand or arm in front of it while leaving the front
+    surface whole. Each pixel's reach ``z + absolute + relative * z`` is computed once (infinite
+    for no return, which then neither marks nor is marked), so every pair costs one comparison
+    per direction.
     """
     z = np.asarray(depth, np.float32)
-    valid = z > 0
+    reach = z * np.float32(1.0 + relative)
+    reach += np.float32(absolute)
+    reach[z <= 0] = np.inf
     edges = np.zeros(z.shape, bool)
-    rel, base = np.float32(relative), np.float32(absolute)
-    for a, b, va, vb, ea, eb in (
-        (z[:-1], z[1:], valid[:-1], valid[1:], edges[:-1], edges[1:]),
-        (z[:, :-1], z[:, 1:], valid[:, :-1], valid[:, 1:], edges[:, :-1], edges[:, 1:]),
+    for a, b, ra, rb, ea, eb in (
+        (z[:-1], z[1:], reach[:-1], reach[1:], edges[:-1], edges[1:]),
+        (z[:, :-1], z[:, 1:], reach[:, :-1], reach[:, 1:], edges[:, :-1], edges[:, 1:]),
     ):
-        diff = a - b
-        thr = np.minimum(a, b)
-        thr *= rel
-        thr += base
-        ea |= (diff > thr) & vb  # a is farther
-        eb |= (np.negative(diff, out=diff) > thr) & va
+        ea |= a > rb  # a is farther
+        eb |= b > ra
     return edges
 
 
@@ -119,13 +100,13 @@ def height_steps(heights: np.ndarray, step: float, reach: int = 1) -> np.ndarray
     something standing against something else, which a depth jump along the ray misses when
     seen from above. (Comparing pixels two apart also cut sloped faces and split objects.)"""
     h = np.asarray(heights, np.float32)
+    raised = h + np.float32(step)  # a pixel is a step's foot when its neighbour is higher than this
     steps = np.zeros(h.shape, bool)
-    s = np.float32(step)
     r = reach
-    for diff, upper, lower in (
-        (h[:-r] - h[r:], steps[r:], steps[:-r]),
-        (h[:, :-r] - h[:, r:], steps[:, r:], steps[:, :-r]),
+    for a, b, ra, rb, sa, sb in (
+        (h[:-r], h[r:], raised[:-r], raised[r:], steps[:-r], steps[r:]),
+        (h[:, :-r], h[:, r:], raised[:, :-r], raised[:, r:], steps[:, :-r], steps[:, r:]),
     ):
-        upper |= diff > s
-        lower |= np.negative(diff, out=diff) > s
+        sb |= a > rb
+        sa |= b > ra
     return steps

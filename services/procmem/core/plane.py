@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,26 +87,51 @@ def _planes(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return normals, -np.einsum("ij,ij->i", normals, first)
 
 
+@functools.lru_cache(maxsize=4096)
+def _first_batch(n: int, seed: int, batch: int) -> np.ndarray:
+    """The first batch of point-index triples a generator seeded ``seed`` draws from ``n`` points.
+
+    Creating the generator costs as much as scoring a batch, and on a table one batch is
+    nearly always all RANSAC needs, so the first draws are kept per point count (a few KB each).
+    """
+    tri = np.random.default_rng(seed).integers(0, n, size=(batch, 3))
+    tri.flags.writeable = False
+    return tri
+
+
+def _draws(n: int, seed: int, batch: int) -> Iterator[np.ndarray]:
+    """Batches of index triples: the cached first one, then the same generator's next draws."""
+    yield _first_batch(n, seed, batch)
+    rng = np.random.default_rng(seed)
+    rng.integers(0, n, size=(batch, 3))  # past the first batch
+    while True:
+        yield rng.integers(0, n, size=(batch, 3))
+
+
 def fit_plane(
     points: np.ndarray,
     *,
     threshold: float = 0.01,
     probability: float = 0.999,
-    batch: int = 25,
+    batch: int = 12,
     max_iterations: int = 1000,
     min_points: int = 30,
     min_inlier_fraction: float = 0.15,
     seed: int = 0,
 ) -> Plane | None:
-    """The dominant plane of ``points`` (N, 3), or None when too few points support one."""
+    """The dominant plane of ``points`` (N, 3), or None when too few points support one.
+
+    ``batch`` 12: with a table's inlier ratio (~0.8) the stopping rule asks for ~11 hypotheses,
+    so one batch usually ends the loop; a larger batch only scores hypotheses nobody needs.
+    """
     n = len(points)
     if n < max(min_points, 3):
         return None
-    rng = np.random.default_rng(seed)
+    draws = _draws(n, seed, batch)
     best_count, best = 0, None
     iterations, needed = 0, float(max_iterations)
     while iterations < min(needed, max_iterations):
-        tri = points[rng.integers(0, n, size=(batch, 3))]
+        tri = points[next(draws)]
         normals, offsets = _planes(tri)
         iterations += batch
         if not len(normals):
@@ -141,5 +167,5 @@ def heights(depth: np.ndarray, plane: Plane, intr: Intrinsics) -> np.ndarray:
     xn, yn = rays(depth.shape[0], depth.shape[1], intr)
     a, b, c = (np.float32(v) for v in plane.normal)
     # a * x/z + b * y/z + c per pixel, as a sum of a row and a column term
-    scale = (a * xn[:1] + b * yn[:, :1]) + c
+    scale = (a * xn[:1] + c) + b * yn[:, :1]
     return depth * scale + np.float32(plane.d) * (depth > 0).view(np.uint8)
