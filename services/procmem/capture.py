@@ -8,7 +8,9 @@ Examples::
     procmem run capture --source realsense --qos deterministic
     procmem run capture --source mcap:recordings/cue/pour-bottle-cue2.mcap --loop   # endless camera
 
-Capture paces by the monotonic clock against absolute deadlines (item k is due at start +
+A reader thread keeps the next few items ready (``prefetched``), so opening a looped recording
+again or decompressing a chunk never delays a due frame. Capture paces by the monotonic clock
+against absolute deadlines (item k is due at start +
 offset k, so lateness never accumulates into drift). A frame whose successor is already due when
 capture gets to it is dropped unproduced and counted, so a slow source or a blocked publisher
 never makes capture fall behind the camera. Stamps are capture time (epoch ns, advanced by the
@@ -23,6 +25,7 @@ import collections
 import dataclasses
 import logging
 import os
+import queue
 import sys
 import threading
 import time
@@ -84,6 +87,48 @@ class _Lookahead:
         return None
 
 
+PREFETCH = 8
+"""Items a reader thread keeps ready: opening a recording and decompressing its first chunk takes
+~100 ms, longer than three frame periods at 30 fps, and would drop frames at every loop."""
+
+
+def prefetched(items: Iterator[Item], stop: threading.Event, depth: int = PREFETCH) -> Iterator[Item]:
+    """``items`` read ahead on a thread (the slow reads run while earlier frames wait for their
+    deadlines); an exception in the reader is raised here, in order."""
+    ready: queue.Queue[tuple[str, Any]] = queue.Queue(maxsize=depth)
+
+    def offer(entry: tuple[str, Any]) -> bool:
+        while not stop.is_set():
+            try:
+                ready.put(entry, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def read() -> None:
+        try:
+            for item in items:
+                if not offer(("item", item)):
+                    return
+        except BaseException as exc:  # handed to the consumer, which raises it
+            offer(("error", exc))
+            return
+        offer(("end", None))
+
+    threading.Thread(target=read, name="capture-reader", daemon=True).start()
+    while not stop.is_set():
+        try:
+            kind, value = ready.get(timeout=0.1)
+        except queue.Empty:
+            continue
+        if kind == "error":
+            raise value
+        if kind == "end":
+            return
+        yield value
+
+
 def looped(source: Source, loop: bool) -> Iterator[Item]:
     """The source's items; with ``loop``, again and again, each pass one frame gap after the last."""
     base = 0
@@ -120,7 +165,7 @@ def stream(
     not counted as lateness); stamps run from the epoch at start on the monotonic clock.
     """
     stats = CaptureStats()
-    items = _Lookahead(looped(source, loop))
+    items = _Lookahead(prefetched(looped(source, loop), stop))
     clock0, epoch0 = time.monotonic_ns(), time.time_ns()
     schedule0: int | None = None
     next_report = clock0 + int(report_s * 1e9)

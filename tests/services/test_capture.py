@@ -414,3 +414,18 @@ def test_a_standby_camera_holds_its_token_publishes_nothing_and_stops_on_sigterm
             assert inbox.get(timeout=1.0) is None
             err = sigterm(proc)
         assert proc.returncode == 0, err
+
+
+def test_the_reader_thread_keeps_order_hands_on_errors_and_stops() -> None:
+    def slow_then_broken() -> Iterator[int]:
+        yield from range(20)
+        time.sleep(0.05)  # a slow read: opening the next pass of a recording
+        raise ValueError("corrupt chunk")
+
+    stop = threading.Event()
+    got: list[int] = []
+    with pytest.raises(ValueError, match="corrupt chunk"):
+        got.extend(capture.prefetched(slow_then_broken(), stop, depth=3))  # type: ignore[arg-type]
+    assert got == list(range(20))
+    stop.set()  # a stopped capture ends its reader: nothing more comes, even from an endless source
+    assert list(capture.prefetched(itertools.count(), stop)) == []  # type: ignore[arg-type]
