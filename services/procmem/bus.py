@@ -45,9 +45,9 @@ __all__ = [
 ]
 
 LIVE_RING = 2
+"""Frames a live-mode subscriber keeps: the newest wins."""
 LINGER_S = 0.2
 """How long a closing bus that published waits for its transmit queue to drain."""
-"""Frames a live-mode subscriber keeps: the newest wins."""
 
 
 def zenoh_config(cfg: BusConfig) -> zenoh.Config:

@@ -11,7 +11,6 @@ Examples::
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
 from procmem.cli._family import register_family
@@ -24,7 +23,10 @@ def register(sub: Any) -> None:
 
 
 def run_default(args: argparse.Namespace) -> int:
+    """``bench pipeline`` with its own defaults (read from its parser, so they never drift)."""
     from procmem.cli import bench_pipeline
 
-    defaults = argparse.Namespace(compose=Path("compose.yaml"), window=8, live_s=300.0, json=args.json)
+    sub = argparse.ArgumentParser(prog="procmem bench").add_subparsers()
+    bench_pipeline.register(sub)
+    defaults = sub.choices["pipeline"].parse_args(["--json"] if args.json else [])
     return bench_pipeline.run(defaults)
