@@ -12,15 +12,10 @@ from pathlib import Path
 
 import pytest
 
+from procmem.busconfig import free_port
+
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that is free right now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def procmem_cmd(*args: str) -> list[str]:

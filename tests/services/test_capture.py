@@ -427,5 +427,11 @@ def test_the_reader_thread_keeps_order_hands_on_errors_and_stops() -> None:
     with pytest.raises(ValueError, match="corrupt chunk"):
         got.extend(capture.prefetched(slow_then_broken(), stop, depth=3))  # type: ignore[arg-type]
     assert got == list(range(20))
+    endless = capture.prefetched(itertools.count(), stop)  # type: ignore[arg-type]
+    assert next(endless) == 0
     stop.set()  # a stopped capture ends its reader: nothing more comes, even from an endless source
-    assert list(capture.prefetched(itertools.count(), stop)) == []  # type: ignore[arg-type]
+    assert list(endless) == []
+    deadline = time.monotonic() + 5.0
+    while any(t.name == "capture-reader" for t in threading.enumerate()) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert not any(t.name == "capture-reader" for t in threading.enumerate())

@@ -34,7 +34,6 @@ from pathlib import Path
 from typing import Any
 
 SIZES = ((320, 240), (640, 480))
-OUT_OF = ("segmentation", "recognition", "voting", "memory", "router")
 
 
 def register(sub: Any) -> None:
