@@ -69,12 +69,12 @@ def test_height_steps_mark_the_lower_side_of_a_step():
 
 
 def test_color_weights_follow_the_grey_difference():
-    from procmem.core.depth import _color_weights
+    from procmem.core.depth import _color_weights, _kernel
 
     grey = np.array([[0, 10, 255], [100, 100, 0]], np.uint8)  # (offset, hole)
     centre = np.array([0, 100, 255], np.uint8)
     expected = np.exp(-(np.abs(grey.astype(np.float32) - centre) ** 2) / (2.0 * 12.0**2))
-    weights = _color_weights(grey, centre, 12.0)
+    weights = _color_weights(grey, centre, _kernel(0, 1.0, 12.0)[2])
     assert weights.dtype == np.float32 and weights.shape == (2, 3)
     np.testing.assert_allclose(weights, expected, rtol=1e-6)
     assert weights[0, 0] == weights[1, 1] == 1.0  # zero difference

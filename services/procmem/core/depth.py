@@ -23,12 +23,13 @@ def _kernel(radius: int, sigma_space: float, sigma_color: float) -> tuple[np.nda
     return np.stack([dy.ravel(), dx.ravel()]), spatial, color
 
 
-def _color_weights(grey: np.ndarray, centre: np.ndarray, sigma_color: float) -> np.ndarray:
+def _color_weights(grey: np.ndarray, centre: np.ndarray, table: np.ndarray) -> np.ndarray:
     """float32 colour weight of each neighbour's grey level ``grey`` (offset, hole) against its
-    hole's ``centre`` level, looked up by grey difference; OpenCV's absdiff and table lookup
+    hole's ``centre`` level, looked up by grey difference in ``table`` (``_kernel``'s third
+    array); OpenCV's absdiff and table lookup
     take a fraction of the time of numpy's widening subtraction and fancy indexing."""
     diff = cv2.absdiff(grey, np.broadcast_to(centre, grey.shape).copy())
-    return cv2.LUT(diff, _kernel(0, 1.0, sigma_color)[2])
+    return cv2.LUT(diff, table)
 
 
 def fill_holes(
@@ -54,14 +55,14 @@ def fill_holes(
     if holes.size == 0:
         return out
     h, w = depth.shape
-    offsets, spatial, _ = _kernel(radius, sigma_space, sigma_color)
+    offsets, spatial, color = _kernel(radius, sigma_space, sigma_color)
     dpad = cv2.copyMakeBorder(depth, r, r, r, r, cv2.BORDER_CONSTANT, value=0).ravel()
     gpad = cv2.copyMakeBorder(np.asarray(grey, np.uint8), r, r, r, r, cv2.BORDER_REPLICATE).ravel()
     wp = w + 2 * r
     centre = holes + (holes // w) * (2 * r) + (r * wp + r)
     idx = (offsets[0] * wp + offsets[1])[:, None] + centre[None, :]
     dq = np.take(dpad, idx)
-    weight = _color_weights(np.take(gpad, idx), gpad[centre], sigma_color)
+    weight = _color_weights(np.take(gpad, idx), gpad[centre], color)
     weight *= dq > 0
     # the spatial weights as one matrix-vector product per sum (BLAS) over the offsets
     den = spatial @ weight
@@ -94,18 +95,17 @@ def depth_edges(depth: np.ndarray, *, absolute: float = 0.01, relative: float = 
     return edges
 
 
-def height_steps(heights: np.ndarray, step: float, reach: int = 1) -> np.ndarray:
-    """Boolean mask of the lower pixel of every pair ``reach`` pixels apart (along a row or a
-    column) whose heights above the table differ by more than ``step`` metres: the foot of
-    something standing against something else, which a depth jump along the ray misses when
-    seen from above. (Comparing pixels two apart also cut sloped faces and split objects.)"""
+def height_steps(heights: np.ndarray, step: float) -> np.ndarray:
+    """Boolean mask of the lower pixel of every 4-neighbour pair whose heights above the table
+    differ by more than ``step`` metres: the foot of something standing against something else,
+    which a depth jump along the ray misses when seen from above. (Comparing pixels two apart
+    also cut sloped faces and split objects.)"""
     h = np.asarray(heights, np.float32)
     raised = h + np.float32(step)  # a pixel is a step's foot when its neighbour is higher than this
     steps = np.zeros(h.shape, bool)
-    r = reach
     for a, b, ra, rb, sa, sb in (
-        (h[:-r], h[r:], raised[:-r], raised[r:], steps[:-r], steps[r:]),
-        (h[:, :-r], h[:, r:], raised[:, :-r], raised[:, r:], steps[:, :-r], steps[:, r:]),
+        (h[:-1], h[1:], raised[:-1], raised[1:], steps[:-1], steps[1:]),
+        (h[:, :-1], h[:, 1:], raised[:, :-1], raised[:, 1:], steps[:, :-1], steps[:, 1:]),
     ):
         sb |= a > rb
         sa |= b > ra

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
+from procmem.core.descriptors import PATCH
 from procmem.core.plane import Intrinsics, rays
 from procmem.core.skin import SQUARE3, even_window
 
@@ -24,9 +25,6 @@ if TYPE_CHECKING:
 
 Window = tuple[slice, slice]
 """Rows and columns of an image window."""
-
-PATCH = 32
-"""Side of the grey patch every hypothesis carries (the paper reshapes boxes to 32x32)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -144,7 +142,7 @@ def _arm_labels(
 
 
 def _nested_groups(
-    stats: np.ndarray, order: list[int], labels: np.ndarray, h: np.ndarray, inside: float = 0.8
+    rows: list[list[int]], order: list[int], labels: np.ndarray, h: np.ndarray, inside: float = 0.8
 ) -> list[list[int]]:
     """Components grouped with the larger one whose box holds ``inside`` of theirs and that rises
     above them (largest first).
@@ -152,22 +150,21 @@ def _nested_groups(
     A depth cut also splits an object from its own far parts (the inside of a pot or cup seen
     through its opening): such a part lies within the object's box and below its rim, so it is
     merged back. Something lying on a larger object (bread on a dish) rises above it and stays.
+    ``rows`` are the components' statistics as plain ints (numpy scalars are slow in this loop).
     """
 
-    boxes = stats[:, :4].tolist()  # plain ints: numpy scalars are slow in this loop
-
     def top(k: int) -> float:
-        x, y, w, hh = boxes[k]
+        x, y, w, hh, _ = rows[k]
         window = (slice(y, y + hh), slice(x, x + w))
         return cv2.minMaxLoc(h[window], (labels[window] == k).view(np.uint8))[1]
 
     groups: list[list[int]] = []
     tops: dict[int, float] = {}  # computed only for components that need comparing
     for k in order:
-        x, y, w, hh = boxes[k]
+        x, y, w, hh, _ = rows[k]
         x1, y1 = x + w, y + hh
         for g in groups:
-            gx, gy, gw, gh = boxes[g[0]]
+            gx, gy, gw, gh, _ = rows[g[0]]
             gx1, gy1 = gx + gw, gy + gh
             if gx >= x1 or gy >= y1 or gx1 <= x or gy1 <= y:
                 continue  # disjoint boxes (most pairs): no overlap to measure
@@ -269,7 +266,7 @@ def objects(
     oy, ox = window[0].start, window[1].start
     rows = stats.tolist()  # plain ints: cheaper than numpy scalars for a few boxes
     objects = []
-    for group in _nested_groups(stats, order, labels, hw):
+    for group in _nested_groups(rows, order, labels, hw):
         if len(group) == 1:  # most regions: no generator expressions needed
             x0, y0, w, hh, area = rows[group[0]]
             x1, y1 = x0 + w, y0 + hh
