@@ -34,7 +34,8 @@ Segmented = list[tuple[messages.Hypotheses, messages.GroundTruth]]
 
 def segment_recording(path: Path, params: SegmentParams | None = None) -> Segmented:
     """Every frame of a recording through segmentation, with its ground truth."""
-    return [(segment_frame(f, params or SegmentParams())[0], t) for f, t in labelled_frames(path)]
+    params = params or SegmentParams()
+    return [(segment_frame(f, params)[0], t) for f, t in labelled_frames(path)]
 
 
 def object_samples(streams: Iterable[Segmented]) -> tuple[np.ndarray, np.ndarray]:

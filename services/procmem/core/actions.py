@@ -132,14 +132,13 @@ class ActionTracker:
 
     def __init__(self) -> None:
         self._past: deque[_Past] = deque(maxlen=LONG)
-        self._last_seq = -1
-        self._continued = self._carried_step = self._resumed = self._standin = False
+        self._carried_step = self._standin = False  # set afresh by every choose_target
         self._track: np.ndarray | None = None
         self._lost: np.ndarray | None = None
-        self._lost_seq = -1
-        self._path = self._lost_path = 0.0
+        self.reset()
 
     def reset(self) -> None:
+        """Forget the stream (seq went backwards: a new recording or a restarted camera)."""
         self._past.clear()
         self._last_seq = -1
         self._continued = self._resumed = False

@@ -89,13 +89,9 @@ def geometry(objects: list[messages.Hypothesis], image_width: int) -> np.ndarray
     )
 
 
-def object_features(
-    objects: list[messages.Hypothesis], image_width: int, sift: np.ndarray | None = None
-) -> np.ndarray:
-    """(n, OBJECT_DIM): each hypothesis's SIFT (computed unless given) and its geometry."""
-    if sift is None:
-        sift = sift_at_centre(patches(objects))
-    return np.hstack([sift, geometry(objects, image_width)])
+def object_features(objects: list[messages.Hypothesis], image_width: int) -> np.ndarray:
+    """(n, OBJECT_DIM): each hypothesis's SIFT and its geometry."""
+    return np.hstack([sift_at_centre(patches(objects)), geometry(objects, image_width)])
 
 
 def action_dim(n_object_classes: int) -> int:
@@ -157,14 +153,15 @@ class Recognizer:
     def __init__(self, model: PerceptionModel) -> None:
         self.model = model
         self._trackers: dict[str, ActionTracker] = {}
+        self._object_index = {str(c): i for i, c in enumerate(model.objects.classes_)}
+        self._idle_bonus = IDLE_MARGIN * (model.actions.classes_ == messages.IDLE)
 
     def observe(self, hyps: messages.Hypotheses) -> messages.Observation:
         tracker = self._trackers.setdefault(hyps.frame_id, ActionTracker())
         f = frame_features(self.model.objects, tracker, hyps)
-        classes = list(self.model.objects.classes_)
         objects = [
             messages.ObjectLabel(
-                label=label, score=float(f.object_scores[i][classes.index(label)]), box=list(h.box)
+                label=label, score=float(f.object_scores[i][self._object_index[label]]), box=list(h.box)
             )
             for i, (label, h) in enumerate(zip(f.object_labels, hyps.objects, strict=True))
         ]
@@ -173,7 +170,7 @@ class Recognizer:
             values = self.model.actions.decision_function(f.action[None, :])[0]
             if self.model.action_prior is not None and f.target_class is not None:
                 values = values * self.model.action_prior[f.target_class]
-            values = values + IDLE_MARGIN * (self.model.actions.classes_ == messages.IDLE)
+            values = values + self._idle_bonus
             k = int(np.argmax(values))
             action, score = str(self.model.actions.classes_[k]), float(values[k])
             target = f.target if action != messages.IDLE else None
