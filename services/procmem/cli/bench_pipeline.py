@@ -97,11 +97,10 @@ def in_process(path: Path) -> dict[str, float]:
     from procmem.recording.reader import open_recording
     from procmem.segmentation import SegmentationService
 
-    frames = [
-        codec.decode(m.payload, m.encoding)
-        for m in open_recording(path).messages()
-        if m.key.endswith("/frame")
-    ]
+    payloads = [(m.payload, m.encoding) for m in open_recording(path).messages() if m.key.endswith("/frame")]
+    t0 = time.perf_counter()
+    frames = [codec.decode(payload, encoding) for payload, encoding in payloads]
+    decode_s = time.perf_counter() - t0
     seg, rec = SegmentationService(), RecognitionService(load_model())
     seg_s = rec_s = 0.0
     began = time.perf_counter()
@@ -113,11 +112,6 @@ def in_process(path: Path) -> dict[str, float]:
             rec.handle(keys.HYPOTHESES.suffix, hyps)
         seg_s, rec_s = seg_s + t1 - t0, rec_s + time.perf_counter() - t1
     fps = len(frames) / (time.perf_counter() - began)
-    payloads = [(m.payload, m.encoding) for m in open_recording(path).messages() if m.key.endswith("/frame")]
-    t0 = time.perf_counter()
-    for payload, encoding in payloads:
-        codec.decode(payload, encoding)
-    decode_s = time.perf_counter() - t0
     n = len(frames)
     return {
         "fps": fps,
@@ -187,46 +181,46 @@ def live(compose: Path, path: Path, folder: Path, seconds: float, mode: str) -> 
     seqs: list[int] = []
     with _launched(compose, folder, "live", mode) as (launcher, port):
         endpoint = f"tcp/127.0.0.1:{port}"
-        bus = Bus(BusConfig(connect=(endpoint,)), "bench").__enter__()
         inbox = Inbox()
-        bus.subscribe([keys.OBSERVATION.key("default"), keys.EXECUTION.key("default")], inbox)
-        capture = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "procmem",
-                "run",
-                "capture",
-                "--source",
-                f"mcap:{path}",
-                "--loop",
-                "--qos",
-                "live",
-                "-e",
-                endpoint,
-                "--mode",
-                mode,
-            ],
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            item = inbox.get(timeout=0.2)
-            if item is None:
-                continue
-            now = time.time_ns()
-            msg = codec.decode(item[1], item[2])
-            if item[0].endswith("/observation"):
-                obs_ms.append((now - msg.stamp_ns) / 1e6)
-                seqs.append(msg.seq)
-            else:
-                exe_ms.append((now - msg.last_stamp_ns) / 1e6)
-        rss = {name: _rss_mb(st.pid) for name, st in launcher.status().items() if st.pid}
-        rss["capture"] = _rss_mb(capture.pid)
-        capture.terminate()
-        _, err = capture.communicate(timeout=10)
-        bus.close()
+        with Bus(BusConfig(connect=(endpoint,)), "bench") as bus:
+            bus.subscribe([keys.OBSERVATION.key("default"), keys.EXECUTION.key("default")], inbox)
+            capture = subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "procmem",
+                    "run",
+                    "capture",
+                    "--source",
+                    f"mcap:{path}",
+                    "--loop",
+                    "--qos",
+                    "live",
+                    "-e",
+                    endpoint,
+                    "--mode",
+                    mode,
+                ],
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+            with capture:
+                deadline = time.monotonic() + seconds
+                while time.monotonic() < deadline:
+                    item = inbox.get(timeout=0.2)
+                    if item is None:
+                        continue
+                    now = time.time_ns()
+                    msg = codec.decode(item[1], item[2])
+                    if item[0].endswith("/observation"):
+                        obs_ms.append((now - msg.stamp_ns) / 1e6)
+                        seqs.append(msg.seq)
+                    else:
+                        exe_ms.append((now - msg.last_stamp_ns) / 1e6)
+                rss = {name: _rss_mb(st.pid) for name, st in launcher.status().items() if st.pid}
+                rss["capture"] = _rss_mb(capture.pid)
+                capture.terminate()
+                _, err = capture.communicate(timeout=10)
     restarts = [i for i in range(1, len(seqs)) if seqs[i] < seqs[i - 1]]
     lost = sum(b - a - 1 for a, b in zip(seqs, seqs[1:], strict=False) if b > a)
     stats_line = next((ln for ln in reversed(err.splitlines()) if "stopped after" in ln), "")
