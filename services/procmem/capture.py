@@ -174,7 +174,7 @@ def stream(
         item = items.pop()
         if item is None:
             break
-        if stats.frames == stats.controls == stats.late == 0 and item.kind != "control":
+        if stats.frames == stats.controls == 0 and item.kind != "control":
             # Every stream starts with a mark at frame_seq -1, so downstream sees seq restart at 0.
             reset = DemoControl(seq=0, stamp_ns=epoch0, command="reset", task=source.name, frame_seq=-1)
             publish(keys.DEMO_CONTROL, reset)

@@ -164,8 +164,8 @@ def _cue_of_length(msg: Any, k: int) -> bool:
 def _collect(inbox: Inbox, last: Callable[[Any], bool], timeout_s: float = 2.0) -> list[Any]:
     """The messages in ``inbox`` up to the one for which ``last`` holds (or all, after the timeout).
 
-    Lockstep replay returns once the memory acknowledged everything, but its outputs travel on
-    other subscriptions (other Zenoh threads), so the final one may still be a moment away.
+    Lockstep replay returns once the memory acknowledged everything, but the memory's outputs
+    travel on other keys than its acknowledgement, so the final one may still be a moment away.
     """
     out: list[Any] = []
     deadline = time.monotonic() + timeout_s

@@ -62,7 +62,7 @@ def in_process_outputs(files: list[str]) -> dict[str, list[Any]]:
     return out
 
 
-def test_bus_and_in_process_agree_and_lockstep_replays_are_byte_identical(pipeline: Pipeline) -> None:
+def test_the_processes_on_the_bus_and_the_services_in_one_process_agree(pipeline: Pipeline) -> None:
     first = bus_outputs(pipeline, FILES, window=4)
     expected = in_process_outputs(FILES)
     decoded = {k: [codec.decode(p) for p in v] for k, v in first.items()}
