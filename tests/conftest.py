@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from procmem.busconfig import free_port
+from procmem.settings import free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = Path(__file__).resolve().parent / "fixtures"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from procmem import messages as m
+from procmem.wire import messages as m
 
 PATCH = bytes(range(256)) * 4
 

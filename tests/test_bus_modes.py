@@ -7,10 +7,10 @@ import dataclasses
 
 import pytest
 
-from procmem import keys
 from procmem.bus import Bus, Inbox, add_bus_args, bus_config_from_args
 from procmem.bus import wait_for as bus_wait_for
 from procmem.errors import ConfigError
+from procmem.wire import keys
 
 
 def parse(argv: list[str]) -> argparse.Namespace:

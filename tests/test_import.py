@@ -12,11 +12,11 @@ import cv2
 import numpy as np
 import pytest
 
-from procmem import codec
+from procmem.adapters.frames import frame_arrays
 from procmem.bus import Bus, BusConfig
-from procmem.frames import frame_arrays
-from procmem.importers import associate
+from procmem.recording.importers import associate
 from procmem.recording.reader import open_recording
+from procmem.wire import codec
 from tests.conftest import FIXTURES, Router, procmem_cmd
 
 TUM = FIXTURES / "tum"

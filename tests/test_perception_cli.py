@@ -81,7 +81,7 @@ def test_eval_skin_on_the_uci_subset(tmp_path: Path) -> None:
     assert r["pixels"]["test"] == 1350 and r["pixels"]["train"] == 3150
     assert r["rule"]["balanced_accuracy"] > 0.95
     assert r["histogram"]["balanced_accuracy"] > 0.85
-    from procmem.perception_model import load_skin
+    from procmem.persistence.models import load_skin
 
     assert load_skin(out).lut_.sum() > 0
 

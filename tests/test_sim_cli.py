@@ -7,9 +7,9 @@ import shlex
 import subprocess
 from pathlib import Path
 
-from procmem import codec
+from procmem.core.tasks import TASKS
 from procmem.recording.reader import open_recording
-from procmem.tasks import TASKS
+from procmem.wire import codec
 from tests.conftest import ROOT, procmem_cmd
 
 

@@ -8,9 +8,9 @@ import signal
 import subprocess
 from typing import Any
 
-from procmem import codec, keys, messages
 from procmem.bus import Bus, BusConfig, wait_for
 from procmem.cli.watch import key_expr, line
+from procmem.wire import codec, keys, messages
 from tests.conftest import Router, procmem_cmd
 from tests.examples import EXAMPLES
 

@@ -9,9 +9,9 @@ from typing import Any
 import msgpack
 from jsonschema import Draft202012Validator
 
-from procmem import codec
+from procmem.wire import codec
 from tests.conftest import ROOT
-from tests.test_schema import as_json
+from tests.wire.test_schema import as_json
 
 
 @functools.cache

@@ -1,8 +1,10 @@
 """procmem: robots that learn procedures by watching people.
 
-The package is layered: ``procmem.core`` holds the pure algorithms (numpy, OpenCV, scikit-learn;
-no I/O), ``procmem.messages``/``procmem.codec`` the typed wire format, ``procmem.bus`` and
-``procmem.recording`` the Zenoh and MCAP shell, and one module per service process.
+Layers, bottom up (docs/layers.md): ``core`` (pure algorithms on numpy arrays and small
+dataclasses), ``wire`` (messages, codec, schemas, keys), ``adapters`` (messages <-> core),
+``persistence`` (the memory database, model files), ``services`` (one module per process), the
+shell (``bus``, ``recording``, ``launcher``), ``workflows`` and ``cli``. ``procmem.memory`` is the
+procedural-memory library.
 """
 
 __version__ = "0.1.0"

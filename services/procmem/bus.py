@@ -20,16 +20,16 @@ from typing import Any
 
 import zenoh
 
-from procmem import codec, keys
-from procmem.busconfig import (  # re-exported: services take their config from procmem.bus
+from procmem.errors import ProcmemError, SchemaError, TransportError
+from procmem.services.service import Service
+from procmem.settings import (  # re-exported: services take their config from procmem.bus
     DEFAULT_ENDPOINT,
     BusConfig,
     add_bus_args,
     bus_config_from_args,
 )
-from procmem.errors import ProcmemError, SchemaError, TransportError
-from procmem.keys import Topic
-from procmem.service import Service
+from procmem.wire import codec, keys
+from procmem.wire.keys import Topic
 
 log = logging.getLogger(__name__)
 
@@ -217,7 +217,7 @@ class Bus:
 
     def serve_progress(self, key: str, progress: Progress) -> None:
         """Answer gets on ``key`` with the last Ack (or a ReplyError before the first one)."""
-        from procmem.messages import ReplyError
+        from procmem.wire.messages import ReplyError
 
         def on_query(query: zenoh.Query) -> None:
             msg = progress.last if progress.last is not None else ReplyError(error="no message handled yet")

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from procmem.adapters.frames import make_frame
 from procmem.core.plane import Intrinsics
-from procmem.frames import make_frame
-from procmem.messages import Frame
+from procmem.wire.messages import Frame
 
 QVGA = Intrinsics(fx=285.17, fy=285.17, cx=159.5, cy=119.5)
 SKIN_BGR = (120, 150, 210)

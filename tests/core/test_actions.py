@@ -1,6 +1,5 @@
 import numpy as np
 
-from procmem import messages
 from procmem.core.actions import (
     EXTRA,
     LONG,
@@ -11,6 +10,7 @@ from procmem.core.actions import (
     metric_size,
     select_target,
 )
+from procmem.wire import messages
 
 PATCH = bytes(1024)
 PLANE = [0.0, -1.0, 0.0, 0.5]  # table 0.5 m below the camera; "up" is -y

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from procmem.core.emart import ProceduralMemory
-from procmem.tasks import TASKS
+from procmem.core.tasks import TASKS
+from procmem.persistence.memory_file import load_memory, save_memory
 
 GOLDEN_4 = (0.2060, 0.4349, 0.6892, 0.9717)
 GOLDEN_3 = (0.2883, 0.6085, 0.9644)
@@ -135,8 +136,8 @@ def test_forgetting_prunes_unused_executions() -> None:
 
 def test_save_load_round_trip(paper: ProceduralMemory, tmp_path) -> None:  # type: ignore[no-untyped-def]
     path = tmp_path / "memory.npz"
-    paper.save(path)
-    back = ProceduralMemory.load(path)
+    save_memory(paper, path)
+    back = load_memory(path)
     assert back.names_ == paper.names_ and back.objects_ == paper.objects_
     cue = TASKS["toast-bread"][:2]
     assert back.recognize(cue) == paper.recognize(cue)
@@ -146,7 +147,7 @@ def test_save_load_round_trip(paper: ProceduralMemory, tmp_path) -> None:  # typ
     np.savez(tmp_path / "other.npz", x=np.zeros(2))
     for bad in ("junk.npz", "other.npz", "missing.npz"):
         with pytest.raises(ValueError, match="procmem memory file"):
-            ProceduralMemory.load(tmp_path / bad)
+            load_memory(tmp_path / bad)
 
 
 def test_empty_demonstration_is_refused() -> None:

@@ -2,7 +2,8 @@ import dataclasses
 
 import numpy as np
 
-from procmem.core.segment import SegmentParams, segment, segment_frame
+from procmem.adapters.hypotheses import segment_frame
+from procmem.core.segment import SegmentParams, segment
 from tests.core.scenes import QVGA, blocks_scene, qvga_frame, table_scene
 from tests.validate import validate_message
 

@@ -8,7 +8,7 @@ import pytest
 
 from procmem.core.sim import SCENARIOS, SimConfig, Simulation
 from procmem.core.sim.objects import CATALOG, SKIN_TONES
-from procmem.tasks import TASKS
+from procmem.core.tasks import TASKS
 
 
 def executions(sim: Simulation) -> list[tuple[str | None, str]]:

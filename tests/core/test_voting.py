@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from procmem.core.tasks import TASKS
 from procmem.core.voting import (
     ExecutionVoter,
     Label,
@@ -13,7 +14,6 @@ from procmem.core.voting import (
     f1_score,
     vote_sequences,
 )
-from procmem.tasks import TASKS
 
 WATER = list(TASKS["water-flower"])
 POT_GRASP, POT_MOVE, POT_TILT, POT_PUT = WATER

@@ -26,8 +26,8 @@ class Pipeline:
 @contextlib.contextmanager
 def launched(folder: Path) -> Iterator[Pipeline]:
     """Start a fresh pipeline (empty memory in ``folder``) on a free port; stop it on exit."""
-    from procmem.demo import pipeline_env
     from procmem.launcher import Launcher
+    from procmem.workflows.demo import pipeline_env
 
     port = free_port()
     folder.mkdir(parents=True, exist_ok=True)

@@ -13,9 +13,9 @@ import threading
 import time
 from pathlib import Path
 
-from procmem import keys, messages
 from procmem.bus import Bus, wait_for
-from procmem.tasks import TASKS
+from procmem.core.tasks import TASKS
+from procmem.wire import keys, messages
 from tests.conftest import ROOT
 from tests.e2e.conftest import Pipeline
 

@@ -6,18 +6,18 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from procmem import codec
 from procmem.bus import Bus, Inbox
-from procmem.memory import MemoryService
-from procmem.perception_model import load_model
-from procmem.pipeline import InProcessPipeline
-from procmem.recognition import RecognitionService
+from procmem.core.tasks import TASKS
+from procmem.persistence.models import load_model
+from procmem.persistence.store import MemoryStore
 from procmem.recording.reader import open_recording
 from procmem.recording.replay import ReplayOptions, replay
-from procmem.segmentation import SegmentationService
-from procmem.store import MemoryStore
-from procmem.tasks import TASKS
-from procmem.voting import VotingService
+from procmem.services.memory import MemoryService
+from procmem.services.pipeline import InProcessPipeline
+from procmem.services.recognition import RecognitionService
+from procmem.services.segmentation import SegmentationService
+from procmem.services.voting import VotingService
+from procmem.wire import codec
 from tests.e2e.conftest import Pipeline, launched, recording
 
 OUTPUTS = ("hypotheses", "observation", "execution", "execution/demo", "task/recognized", "procedure/learned")

@@ -10,11 +10,11 @@ from typing import Any
 
 import numpy as np
 
-from procmem import messages as m
+from procmem.adapters.frames import make_frame
 from procmem.bus import Bus, BusConfig, Rejections, serve, wait_for
-from procmem.frames import make_frame
 from procmem.recording.writer import RecordingWriter
-from procmem.service import Service
+from procmem.services.service import Service
+from procmem.wire import messages as m
 
 NS = "default"
 T0 = 1_700_000_000_000_000_000

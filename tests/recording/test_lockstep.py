@@ -7,11 +7,11 @@ from pathlib import Path
 import msgpack
 import pytest
 
-from procmem import codec
-from procmem import messages as m
 from procmem.bus import Bus, BusConfig, wait_for
 from procmem.errors import TransportError
 from procmem.recording.replay import ReplayOptions, replay
+from procmem.wire import codec
+from procmem.wire import messages as m
 from tests.recording.pipeline import Echo, demo_messages, frame, served, write_recording
 
 

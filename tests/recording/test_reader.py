@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from procmem import messages as m
 from procmem.errors import RecordingError
 from procmem.recording.reader import open_recording
 from procmem.recording.writer import RecordingWriter
+from procmem.wire import messages as m
 
 CONTROL = "procmem/default/demo/control"
 ACKS = "procmem/default/ack/x"

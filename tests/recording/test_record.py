@@ -10,11 +10,11 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from procmem import codec, schema
-from procmem import messages as m
 from procmem.bus import Bus, BusConfig, wait_for
 from procmem.errors import RecordingError
 from procmem.recording.reader import open_recording
+from procmem.wire import codec, schema
+from procmem.wire import messages as m
 from tests.conftest import Router, procmem_cmd
 from tests.recording.pipeline import frame
 

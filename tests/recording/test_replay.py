@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from procmem import messages as m
 from procmem.bus import Bus, BusConfig, wait_for
 from procmem.errors import ConfigError, RecordingError
 from procmem.recording.replay import KeyMap, ReplayOptions, parse_remap, replay
+from procmem.wire import messages as m
 from tests.conftest import Router, procmem_cmd
 from tests.recording.pipeline import T0, Echo, demo_messages, served, write_recording
 
@@ -25,7 +25,7 @@ STEP_NS = 100_000_000
 @contextmanager
 def sink(cfg: BusConfig, expr: str) -> Iterator[list[tuple[str, int, float]]]:
     """(key, seq, receive time) of everything on ``expr``, through one subscription (in order)."""
-    from procmem import codec
+    from procmem.wire import codec
 
     got: list[tuple[str, int, float]] = []
     lock = threading.Lock()

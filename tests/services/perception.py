@@ -10,10 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from procmem import codec, keys, messages
 from procmem.bus import Bus, BusConfig, wait_for
 from procmem.core.classifiers import Forest, LinearOvR
 from procmem.core.recognizer import PerceptionModel, action_dim, object_features
+from procmem.wire import codec, keys, messages
 from tests.conftest import procmem_cmd
 from tests.core.scenes import qvga_frame, table_scene
 from tests.validate import validate_payload
@@ -34,7 +34,7 @@ def blank_frame(seq: int) -> messages.Frame:
 def tiny_model() -> PerceptionModel:
     """Objects: the scene's left (green) and right (red) boxes, from segmented shifted copies of
     the scene; actions: two classes told apart by the first kinematic feature (speed)."""
-    from procmem.core.segment import segment_frame
+    from procmem.adapters.hypotheses import segment_frame
 
     feats, labels = [], []
     for shift in range(-6, 7, 2):

@@ -18,13 +18,14 @@ from typing import Any
 import numpy as np
 import pytest
 
-from procmem import capture, codec, keys
+from procmem.adapters.frames import frame_arrays, make_frame
 from procmem.bus import Bus, BusConfig, Inbox, wait_for
 from procmem.errors import ConfigError
-from procmem.frames import frame_arrays, make_frame
-from procmem.messages import DemoControl, Frame
 from procmem.recording.writer import RecordingWriter
-from procmem.sources import Item, McapSource, SimSource, open_source
+from procmem.services import capture
+from procmem.services.sources import Item, McapSource, SimSource, open_source
+from procmem.wire import codec, keys
+from procmem.wire.messages import DemoControl, Frame
 from tests.conftest import FIXTURES, Router, procmem_cmd
 
 T0 = 1_700_000_000_000_000_000

@@ -11,12 +11,12 @@ from typing import Any
 
 import pytest
 
-from procmem import codec, keys, messages
 from procmem.bus import Bus, Inbox, wait_for
+from procmem.core.tasks import TASKS
 from procmem.errors import StoreError
-from procmem.memory import MemoryService
-from procmem.store import MemoryStore
-from procmem.tasks import TASKS
+from procmem.persistence.store import MemoryStore
+from procmem.services.memory import MemoryService
+from procmem.wire import codec, keys, messages
 from tests.conftest import procmem_cmd
 from tests.validate import validate_message, validate_payload
 

@@ -3,11 +3,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from procmem import keys
 from procmem.errors import ModelError
-from procmem.perception_model import load_model, save_model
-from procmem.recognition import RecognitionService
-from procmem.segmentation import SegmentationService
+from procmem.persistence.models import load_model, save_model
+from procmem.services.recognition import RecognitionService
+from procmem.services.segmentation import SegmentationService
+from procmem.wire import keys
 from tests.services.perception import (
     assert_start_up_error,
     blank_frame,

@@ -1,5 +1,5 @@
-from procmem import keys, messages
-from procmem.segmentation import SegmentationService
+from procmem.services.segmentation import SegmentationService
+from procmem.wire import keys, messages
 from tests.services.perception import assert_start_up_error, blank_frame, run_over_bus, scene_frame
 from tests.validate import validate_message
 

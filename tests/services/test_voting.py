@@ -11,11 +11,11 @@ from typing import Any
 
 import pytest
 
-from procmem import codec, keys, messages
 from procmem.bus import Bus, Inbox, wait_for
+from procmem.core.tasks import TASKS
 from procmem.errors import ConfigError, SchemaError
-from procmem.tasks import TASKS
-from procmem.voting import VotingService
+from procmem.services.voting import VotingService
+from procmem.wire import codec, keys, messages
 from tests.conftest import procmem_cmd
 from tests.validate import validate_message, validate_payload
 

@@ -22,7 +22,7 @@ import sys  # noqa: E402
 
 from procmem import __version__  # noqa: E402
 from procmem.errors import ProcmemError  # noqa: E402
-from procmem.heap import keep_heap  # noqa: E402
+from procmem.runtime import keep_heap  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:

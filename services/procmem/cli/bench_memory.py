@@ -41,8 +41,8 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from procmem.core.emart import ProceduralMemory
+    from procmem.core.tasks import ACTIONS
     from procmem.errors import ConfigError
-    from procmem.messages import ACTIONS
 
     try:
         sizes = sorted(int(s) for s in args.sizes.split(","))

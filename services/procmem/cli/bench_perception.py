@@ -44,9 +44,9 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from procmem.core.sim import SimConfig, Simulation
-    from procmem.perception_model import DEFAULT_MODEL, load_model
-    from procmem.recognition import RecognitionService
-    from procmem.segmentation import SegmentationService
+    from procmem.persistence.models import DEFAULT_MODEL, load_model
+    from procmem.services.recognition import RecognitionService
+    from procmem.services.segmentation import SegmentationService
 
     cv2.setNumThreads(1)
     model = load_model(args.model or DEFAULT_MODEL)

@@ -91,11 +91,11 @@ def in_process(path: Path) -> dict[str, float]:
     ``decode_ms`` is what decoding the frame's payload costs (the baseline starts from decoded
     frames; each pipeline stage decodes its input).
     """
-    from procmem import codec, keys
-    from procmem.perception_model import load_model
-    from procmem.recognition import RecognitionService
+    from procmem.persistence.models import load_model
     from procmem.recording.reader import open_recording
-    from procmem.segmentation import SegmentationService
+    from procmem.services.recognition import RecognitionService
+    from procmem.services.segmentation import SegmentationService
+    from procmem.wire import codec, keys
 
     payloads = [(m.payload, m.encoding) for m in open_recording(path).messages() if m.key.endswith("/frame")]
     t0 = time.perf_counter()
@@ -125,9 +125,9 @@ def in_process(path: Path) -> dict[str, float]:
 def _launched(compose: Path, folder: Path, qos: str, mode: str) -> Iterator[tuple[Any, int]]:
     """Router, memory, voting, recognition and segmentation from ``compose`` on a free port."""
 
-    from procmem.busconfig import free_port
-    from procmem.demo import pipeline_env
     from procmem.launcher import Launcher
+    from procmem.settings import free_port
+    from procmem.workflows.demo import pipeline_env
 
     port = free_port()
     env = {**pipeline_env(port, folder / f"memory-{port}.sqlite3", qos=qos), "PROCMEM_MODE": mode}
@@ -173,8 +173,8 @@ def live(compose: Path, path: Path, folder: Path, seconds: float, mode: str) -> 
     import subprocess
     import sys
 
-    from procmem import codec, keys
     from procmem.bus import Bus, BusConfig, Inbox
+    from procmem.wire import codec, keys
 
     obs_ms: list[float] = []
     exe_ms: list[float] = []

@@ -37,7 +37,7 @@ def register(sub: Any) -> None:
 def serve_sink(endpoint: str, namespace: str) -> int:
     """The benchmark's pipeline: decode each frame, acknowledge it (run in its own process)."""
     from procmem.bus import BusConfig, run_service
-    from procmem.service import Service
+    from procmem.services.service import Service
 
     class Sink(Service):
         name = "sink"
@@ -54,9 +54,9 @@ def synthetic_recording(path: Any, width: int, height: int, frames: int) -> int:
     """A recording of ``frames`` RGB-D frames; returns its payload bytes."""
     import numpy as np
 
-    from procmem import codec
-    from procmem.frames import make_frame
+    from procmem.adapters.frames import make_frame
     from procmem.recording.writer import RecordingWriter
+    from procmem.wire import codec
 
     rng = np.random.default_rng(0)
     yy, xx = np.mgrid[0:height, 0:width]
@@ -81,9 +81,9 @@ def _throughput(bus: Any, path: Any, lockstep: bool, window: int, frames: int) -
     import threading
     import time
 
-    from procmem import codec, keys
-    from procmem.messages import Ack
     from procmem.recording.replay import ReplayOptions, replay
+    from procmem.wire import codec, keys
+    from procmem.wire.messages import Ack
 
     done = threading.Event()
 
@@ -114,9 +114,9 @@ def _latency(endpoint: str, width: int, height: int, n: int) -> dict[str, float]
 
     import numpy as np
 
-    from procmem import codec
+    from procmem.adapters.frames import make_frame
     from procmem.bus import Bus, BusConfig
-    from procmem.frames import make_frame
+    from procmem.wire import codec
 
     rng = np.random.default_rng(1)
     bgr = rng.integers(0, 256, (height, width, 3), dtype=np.uint8)
@@ -158,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from procmem.bus import Bus, BusConfig, wait_for
-    from procmem.busconfig import free_port
+    from procmem.settings import free_port
 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     env = {**os.environ, "PROCMEM_LOG": "warning"}

@@ -39,8 +39,8 @@ def run(args: argparse.Namespace) -> int:
     import cv2
     import numpy as np
 
-    from procmem import codec
     from procmem.core.sim import SimConfig, Simulation
+    from procmem.wire import codec
 
     cv2.setNumThreads(1)
     for size in args.size or ["320x240", "640x480"]:

@@ -45,8 +45,8 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     import cv2
 
-    from procmem.demo import DemoOptions, run_demo
-    from procmem.report import activation_chart, activation_table
+    from procmem.workflows.demo import DemoOptions, run_demo
+    from procmem.workflows.report import activation_chart, activation_table
 
     began = time.monotonic()
     opts = DemoOptions(

@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         **{f"f1@{round(k * 100)}": core.f1_score(*counts[k]) for k in OVERLAPS},
         "marks_in_order": all(r["marks_in_order"] for r in rows),
     }
-    from procmem.voting import VotingService
+    from procmem.services.voting import VotingService
 
     service = VotingService(**params)
     setup = {
@@ -111,9 +111,9 @@ def _perception(model_path: str | None) -> Any:
     from procmem.errors import ProcmemError
 
     try:
-        from procmem.perception_model import DEFAULT_MODEL, load_model
-        from procmem.recognition import RecognitionService
-        from procmem.segmentation import SegmentationService
+        from procmem.persistence.models import DEFAULT_MODEL, load_model
+        from procmem.services.recognition import RecognitionService
+        from procmem.services.segmentation import SegmentationService
     except ImportError as exc:
         raise ProcmemError(f"--source perception needs the perception services: {exc}") from None
     model = load_model(model_path or DEFAULT_MODEL)
@@ -126,12 +126,12 @@ def _evaluate(path: Path, args: argparse.Namespace, params: dict[str, int], buil
 
     import numpy as np
 
-    from procmem import codec, keys, messages
     from procmem.core import voting as core
     from procmem.errors import RecordingError
-    from procmem.pipeline import InProcessPipeline
     from procmem.recording.reader import open_recording
-    from procmem.voting import VotingService
+    from procmem.services.pipeline import InProcessPipeline
+    from procmem.services.voting import VotingService
+    from procmem.wire import codec, keys, messages
 
     rng = np.random.default_rng([args.seed, zlib.crc32(path.name.encode())])
     services = [*(build() if build else []), VotingService(**params)]
@@ -184,7 +184,7 @@ def _evaluate(path: Path, args: argparse.Namespace, params: dict[str, int], buil
 def frame_accuracy(truth: list[Any], observed: list[Any]) -> float:
     """Share of frames whose observed (object, action) or idle is the truth's (before voting)."""
     from procmem.errors import ProcmemError
-    from procmem.voting import observed_label
+    from procmem.services.voting import observed_label
 
     def label(obs: Any) -> Any:
         try:
@@ -218,8 +218,8 @@ def truth_segments(truth: list[Any]) -> list[Any]:
 
 def _observation(t: Any, flip: float, rng: Any) -> Any:
     """The Observation a perfect recogniser would give for a frame, or a flipped one."""
-    from procmem import messages
-    from procmem.tasks import OBJECTS
+    from procmem.core.tasks import OBJECTS
+    from procmem.wire import messages
 
     objects = [messages.ObjectLabel(label=o.label, score=1.0, box=list(o.box)) for o in t.objects]
     label = _truth_label(t)

@@ -118,11 +118,10 @@ def _matrix(names: list[str], m: list[list[int]]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from procmem.core.recognizer import Recognizer
-    from procmem.messages import ACTIONS, IDLE
-    from procmem.perception_data import recording_paths
-    from procmem.perception_model import DEFAULT_MODEL, load_model
-    from procmem.tasks import OBJECTS
-    from procmem.training import segment_recording
+    from procmem.core.tasks import ACTIONS, IDLE, OBJECTS
+    from procmem.persistence.models import DEFAULT_MODEL, load_model
+    from procmem.recording.labelled import recording_paths
+    from procmem.workflows.training import segment_recording
 
     model = load_model(args.model or DEFAULT_MODEL)
     tally = Tally([*ACTIONS, IDLE], list(OBJECTS))

@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         "histogram": balanced_accuracy(skin[test], hist.predict(bgr[test])),
     }
     if args.write_model:
-        from procmem.perception_model import save_skin
+        from procmem.persistence.models import save_skin
 
         save_skin(hist, args.write_model)
     if args.json:

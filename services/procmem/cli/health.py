@@ -21,7 +21,7 @@ RETRY_S = 0.1
 
 
 def register(sub: Any) -> None:
-    from procmem.busconfig import add_bus_args
+    from procmem.settings import add_bus_args
 
     p = sub.add_parser(
         "health",
@@ -39,9 +39,9 @@ def run(args: argparse.Namespace) -> int:
     import time
     from dataclasses import replace
 
-    from procmem import keys
     from procmem.bus import Bus, bus_config_from_args
     from procmem.errors import TransportError
+    from procmem.wire import keys
 
     cfg = bus_config_from_args(args)
     cfg = replace(cfg, connect_timeout_ms=max(1, int(args.timeout * 1000)))

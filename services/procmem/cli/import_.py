@@ -49,9 +49,10 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     import itertools
 
-    from procmem import importers, keys
     from procmem.errors import ConfigError, RecordingError
+    from procmem.recording import importers
     from procmem.recording.writer import RecordingWriter
+    from procmem.wire import keys
 
     if args.import_kind == "tum":
         frames = importers.read_tum(args.folder, args.camera, args.max_difference)

@@ -32,7 +32,7 @@ QOS_TEXT = {
 
 def rows(namespace: str) -> list[tuple[str, str, str, str, str]]:
     """One row per key: (key, message type, publisher, subscribers, QoS)."""
-    from procmem import keys
+    from procmem.wire import keys
 
     out = [
         (t.key(namespace), t.message.SCHEMA, t.publisher, ", ".join(t.subscribers), QOS_TEXT[t.qos])
@@ -65,7 +65,7 @@ def rows(namespace: str) -> list[tuple[str, str, str, str, str]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from procmem import keys
+    from procmem.wire import keys
 
     namespace = keys.resolve_namespace(args.namespace)
     table = rows(namespace)

@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from procmem.errors import StoreError
-    from procmem.store import MemoryStore, export_data, import_data
+    from procmem.persistence.store import MemoryStore, export_data, import_data
 
     if args.memory_verb == "export":
         if not Path(args.db).exists():

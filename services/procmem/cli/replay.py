@@ -22,7 +22,7 @@ from typing import Any
 
 
 def register(sub: Any) -> None:
-    from procmem.busconfig import add_bus_args
+    from procmem.settings import add_bus_args
 
     p = sub.add_parser(
         "replay",

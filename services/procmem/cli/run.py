@@ -29,5 +29,5 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    module = importlib.import_module(f"procmem.{args.service}")
+    module = importlib.import_module(f"procmem.services.{args.service}")
     return int(module.main(args.service_args))

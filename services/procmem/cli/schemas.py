@@ -24,7 +24,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from procmem import codec, messages, schema
+    from procmem.wire import codec, messages, schema
 
     if args.write:
         for path in schema.write_all(args.write):

@@ -109,9 +109,9 @@ def run(args: argparse.Namespace) -> int:
 def write_simulation(cfg: Any, out: Path, namespace: str = "default") -> int:
     """Render ``cfg`` into ``out`` (written to a temporary name and renamed, so a failure leaves
     nothing behind); returns the number of frames."""
-    from procmem import keys
     from procmem.core.sim import Simulation
     from procmem.recording.writer import RecordingWriter
+    from procmem.wire import keys
 
     sim = Simulation(cfg)
     before, after = sim.controls()

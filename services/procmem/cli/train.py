@@ -41,9 +41,9 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from procmem.errors import ProcmemError
-    from procmem.perception_data import recording_paths
-    from procmem.perception_model import save_model
-    from procmem.training import segment_recording, train
+    from procmem.persistence.models import save_model
+    from procmem.recording.labelled import recording_paths
+    from procmem.workflows.training import segment_recording, train
 
     streams = [segment_recording(p) for p in recording_paths(args.recordings)]
     try:

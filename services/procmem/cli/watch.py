@@ -24,7 +24,7 @@ TEXT_CHARS = 60
 
 
 def register(sub: Any) -> None:
-    from procmem.busconfig import add_bus_args
+    from procmem.settings import add_bus_args
 
     p = sub.add_parser(
         "watch",
@@ -45,7 +45,7 @@ def register(sub: Any) -> None:
 
 def key_expr(key: str, namespace: str) -> str:
     """An absolute key expression: ``procmem/...`` as given, anything else under the namespace."""
-    from procmem import keys
+    from procmem.wire import keys
 
     return key if key.split("/", 1)[0] == keys.ROOT else f"{keys.ROOT}/{namespace}/{key}"
 
@@ -71,8 +71,8 @@ def _compact(value: Any) -> str:
 
 def line(key: str, payload: bytes, encoding: str) -> str:
     """The compact line for one sample (never raises on bad input)."""
-    from procmem import codec
     from procmem.errors import SchemaError
+    from procmem.wire import codec
 
     try:
         msg = codec.decode(payload, encoding)
@@ -90,8 +90,8 @@ def json_line(key: str, payload: bytes, encoding: str) -> str:
     import base64
     import json
 
-    from procmem import codec
     from procmem.errors import SchemaError
+    from procmem.wire import codec
 
     try:
         msg = codec.decode(payload, encoding)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from procmem import messages
+from procmem.wire import messages
 
 FEATURE_VERSION = 3
 """Bumped whenever the action or object feature layout or the model's arrays change; models

@@ -18,7 +18,6 @@ from __future__ import annotations
 import inspect
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -29,9 +28,8 @@ from procmem.core.voting import vote_sequences
 Pair = tuple[str, str]
 Mode = Literal["seed", "ordered"]
 EPS = 1e-9
-FORMAT = 1
 CACHE = 100_000
-"""Version of the ``save`` file layout."""
+"""F2 recall searches kept before the cache is cleared."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -320,48 +318,30 @@ class ProceduralMemory:
         after = seq[seq.index(last) + 1 :] if last in seq else seq
         return [self._decode(i) for i in after]
 
-    # -- persistence ----------------------------------------------------------------------------
+    # -- parameters and state -------------------------------------------------------------------
 
     def get_params(self) -> dict[str, Any]:
         """The constructor's parameters (scikit-learn convention)."""
         names = list(inspect.signature(type(self).__init__).parameters)[1:]
         return {k: getattr(self, k) for k in names}
 
-    def save(self, path: str | Path) -> None:
-        """Plain arrays in an npz file (no pickle)."""
-        import json
-
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The learned state as plain arrays (``procmem.persistence.memory_file`` stores them)."""
         w_obj, w_act = self.f2_.weights_
-        np.savez(
-            path,
-            format=np.array(FORMAT),
-            params=np.array(json.dumps(self.get_params())),
-            objects=np.array(self.objects_, dtype=str),
-            actions=np.array(self.actions_, dtype=str),
-            f2_object=w_obj,
-            f2_action=w_act,
-            f3=self.f3_.weights_[0],
-            names=np.array(self.names_, dtype=str),
-            demonstrations=np.array(self.demonstrations_, dtype=np.int64),
-            confidence=self.confidence_,
-        )
+        return {
+            "objects": np.array(self.objects_, dtype=str),
+            "actions": np.array(self.actions_, dtype=str),
+            "f2_object": w_obj,
+            "f2_action": w_act,
+            "f3": self.f3_.weights_[0],
+            "names": np.array(self.names_, dtype=str),
+            "demonstrations": np.array(self.demonstrations_, dtype=np.int64),
+            "confidence": self.confidence_,
+        }
 
     @classmethod
-    def load(cls, path: str | Path) -> ProceduralMemory:
-        """Read a ``save``d memory; ValueError if it is not one, is damaged or of another format."""
-        import json
-        import zipfile
-
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                if "format" not in z or int(z["format"]) != FORMAT:
-                    raise ValueError(f"{path}: not a procmem memory file of format {FORMAT}")
-                return cls._from_arrays(dict(z), json.loads(str(z["params"])))
-        except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
-            raise ValueError(f"{path}: not a readable procmem memory file ({exc})") from None
-
-    @classmethod
-    def _from_arrays(cls, z: dict[str, np.ndarray], params: dict[str, Any]) -> ProceduralMemory:
+    def from_arrays(cls, z: dict[str, np.ndarray], params: dict[str, Any]) -> ProceduralMemory:
+        """A memory with ``params`` (``get_params``) and the state of ``to_arrays``."""
         for k in ("gamma_f2", "rho_f2"):
             params[k] = tuple(params[k])
         mem = cls(**params)

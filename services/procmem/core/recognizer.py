@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from procmem import messages
 from procmem.core.actions import EXTRA, FEATURE_VERSION, ActionTracker, metric_size
 from procmem.core.classifiers import Forest, LinearOvR
 from procmem.core.descriptors import DIM, PATCH, sift_at_centre
+from procmem.wire import messages
 
 
 @dataclass(frozen=True, slots=True)

@@ -16,18 +16,16 @@ the same as over whole images.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import cv2
 import numpy as np
 
-from procmem import messages
 from procmem.core import regions
 from procmem.core.depth import depth_edges, fill_holes, height_steps
 from procmem.core.plane import Intrinsics, Plane, fit_plane, heights, sample_points
 from procmem.core.regions import Region, Window, pixel_scale
 from procmem.core.skin import Blob, SkinHistogram, even_window, largest_blob, skin_rule
-from procmem.errors import SchemaError
-from procmem.frames import bgr_of, frame_arrays
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,11 +46,15 @@ class SegmentParams:
     plate: float = 0.03
 
 
+Status = Literal["ok", "no_plane", "no_depth", "size_mismatch"]
+"""Why a frame has no hypotheses, or ok; ``size_mismatch``: its images disagree with its size."""
+
+
 @dataclass(slots=True)
 class Segmentation:
     """Everything ``segment`` found; per-pixel ``heights`` and the ``above`` mask are kept for overlays."""
 
-    status: messages.HypothesesStatus
+    status: Status
     plane: Plane | None = None
     objects: list[Region] = field(default_factory=list)
     hand: Region | None = None
@@ -186,46 +188,3 @@ def _cuts_and_skin(
     skin_mask = np.zeros(h.shape, np.uint8)
     skin_mask[near] = skin_near
     return free, skin_mask
-
-
-def _hypothesis(r: Region) -> messages.Hypothesis:
-    return messages.Hypothesis(
-        box=r.box,
-        area=r.area,
-        centroid=r.centroid,
-        height=r.height,
-        angle=r.angle,
-        patch=np.ascontiguousarray(r.patch, np.uint8).tobytes(),
-    )
-
-
-def segment_frame(
-    frame: messages.Frame, params: SegmentParams = SegmentParams(), skin: SkinHistogram | None = None
-) -> tuple[messages.Hypotheses, Segmentation]:
-    """A Frame's Hypotheses message (and the arrays behind it); bad frames get a status, not an error."""
-    try:
-        color, depth_raw = frame_arrays(frame)
-    except SchemaError:
-        seg = Segmentation(status="size_mismatch")
-    else:
-        depth_m = np.multiply(depth_raw, np.float32(1.0 / frame.depth_scale), dtype=np.float32)
-        seg = segment(
-            np.ascontiguousarray(bgr_of(frame, color)),
-            depth_m,
-            Intrinsics(frame.fx, frame.fy, frame.cx, frame.cy),
-            params,
-            skin,
-        )
-    msg = messages.Hypotheses(
-        seq=frame.seq,
-        stamp_ns=frame.stamp_ns,
-        frame_id=frame.frame_id,
-        width=frame.width,
-        height=frame.height,
-        status=seg.status,
-        plane=seg.plane.coefficients() if seg.plane is not None else None,
-        inlier_fraction=seg.plane.inlier_fraction if seg.plane is not None else 0.0,
-        objects=[_hypothesis(r) for r in seg.objects],
-        hand=_hypothesis(seg.hand) if seg.hand is not None else None,
-    )
-    return msg, seg

@@ -15,9 +15,9 @@ import subprocess
 import threading
 from typing import Any
 
-from procmem import keys
 from procmem.errors import TransportError
 from procmem.launcher.model import Healthcheck
+from procmem.wire import keys
 
 log = logging.getLogger(__name__)
 

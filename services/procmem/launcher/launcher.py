@@ -18,10 +18,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import IO
 
-from procmem import keys
 from procmem.launcher.health import AliveWatcher, check, port_open, tokens_on_bus
 from procmem.launcher.model import LaunchError, Project, load_project
 from procmem.launcher.process import Output, ProcessStatus, ServiceProcess
+from procmem.wire import keys
 
 POLL_S = 0.05
 

@@ -13,10 +13,10 @@ import threading
 import time
 from collections.abc import Callable
 
-from procmem import codec, keys
 from procmem.bus import Bus
 from procmem.errors import SchemaError, TransportError
-from procmem.messages import Ack, ReplyError
+from procmem.wire import codec, keys
+from procmem.wire.messages import Ack, ReplyError
 
 PIPELINE_DOWNSTREAM_FIRST = ("memory", "voting", "recognition", "segmentation")
 COUNTS_CONTROLS = ("memory", "voting")

@@ -16,10 +16,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from procmem import codec, keys, messages
 from procmem.bus import Bus
 from procmem.errors import SchemaError
 from procmem.recording.writer import RecordingWriter
+from procmem.wire import codec, keys, messages
 
 log = logging.getLogger(__name__)
 

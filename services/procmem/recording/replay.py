@@ -16,12 +16,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from procmem import codec, keys
 from procmem.bus import Bus
 from procmem.errors import ConfigError, ProcmemError, RecordingError
-from procmem.messages import DemoControl, Frame
 from procmem.recording.lockstep import AckGate, Stopped, terminal_service
 from procmem.recording.reader import RecordedMessage, Recording, open_recording
+from procmem.wire import codec, keys
+from procmem.wire.messages import DemoControl, Frame
 
 STALL_TIMEOUT_S = 60.0
 

@@ -12,8 +12,8 @@ from typing import IO, Any
 
 from mcap.writer import CompressionType, Writer
 
-from procmem import codec, messages, schema
 from procmem.errors import RecordingError
+from procmem.wire import codec, messages, schema
 
 PROFILE = "procmem"
 CHUNK_SIZE = 4 * 1024 * 1024

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from procmem.tasks import OBJECTS
+from procmem.core.tasks import OBJECTS
 
 
 @dataclass(frozen=True)
@@ -245,7 +245,7 @@ CATALOG: dict[str, ObjectSpec] = {
         ),
     )
 }
-"""Every object of ``procmem.tasks.OBJECTS``, keyed by name."""
+"""Every object of ``procmem.core.tasks.OBJECTS``, keyed by name."""
 
 LEVER = Part("box", (0.02, 0.012, 0.008), (0.08, -0.082, 0.13), Material("solid", (0.12, 0.12, 0.14)))
 """The toaster's lever, in the toaster frame at its up position; it travels ``LEVER_TRAVEL`` down."""

@@ -1,6 +1,6 @@
 """Scenes and plans: where the objects stand, and which executions the demonstrator performs.
 
-The four tasks follow ``procmem.tasks.TASKS`` exactly: the manipulated object starts on the
+The four tasks follow ``procmem.core.tasks.TASKS`` exactly: the manipulated object starts on the
 demonstrator's side (right), the target (flowerpot, cup, box, toaster) on the far side, and
 ``move`` carries the object next to or above the target. ``random`` performs random executions
 on random objects, for training the object and action classifiers.
@@ -13,7 +13,7 @@ import numpy as np
 from procmem.core.sim.arm import rotation_about
 from procmem.core.sim.objects import CATALOG
 from procmem.core.sim.script import Placed, Script
-from procmem.tasks import OBJECTS, TASKS
+from procmem.core.tasks import OBJECTS, TASKS
 
 SCENARIOS: tuple[str, ...] = (*TASKS, "random")
 REGION = (-0.30, 0.24, -0.10, 0.12)

@@ -17,7 +17,7 @@ import numpy as np
 
 from procmem.core.sim.arm import UP, Arm, hand_rotation, rotation_about
 from procmem.core.sim.objects import LEVER, LEVER_TRAVEL, ObjectSpec
-from procmem.messages import IDLE
+from procmem.core.tasks import IDLE
 
 BASE_SECONDS = {
     "grasp": 1.2,

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 
 from procmem.core.sim.simulation import SimConfig, Simulation
-from procmem.tasks import TASKS
+from procmem.core.tasks import TASKS
 
 DEPTH_RANGE_MM = (350, 1400)
 

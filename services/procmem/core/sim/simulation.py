@@ -13,15 +13,15 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from procmem.adapters.frames import make_frame
 from procmem.core.sim.arm import Arm
 from procmem.core.sim.camera import Camera
 from procmem.core.sim.objects import CATALOG, LEVER, LEVER_TRAVEL, SKIN_TONES
 from procmem.core.sim.render import ARM, Instance, Raster, Renderer
 from procmem.core.sim.scenario import SCENARIOS, perform_random, perform_task, random_scene, task_scene
 from procmem.core.sim.script import Script, Step
-from procmem.frames import make_frame
-from procmem.messages import DemoControl, Frame, GroundTruth, TruthObject
-from procmem.tasks import TASKS
+from procmem.core.tasks import TASKS
+from procmem.wire.messages import DemoControl, Frame, GroundTruth, TruthObject
 
 EPOCH_NS = 1_767_225_600_000_000_000
 """Stamp of frame 0 (2026-01-01T00:00:00Z): stamps never depend on the wall clock."""

@@ -1,0 +1,167 @@
+"""``procmem run voting``: per-frame Observations -> Executions, with the demonstration marks in order.
+
+Examples::
+
+    procmem run voting                              # defaults measured in docs/voting.md
+    procmem run voting --window 7 --min-frames 5 --namespace lab
+
+Each Execution is published once, when it has ended. A DemoControl is held until the observation
+of its ``frame_seq`` has been processed, then the open execution is closed and published and the
+mark is forwarded on ``execution/demo``: the memory sees a demonstration's boundaries exactly where
+they were. A mark with ``frame_seq`` -1 starts a new stream (seq numbering restarts). Observations
+repeated or out of order, or with a target outside its objects, are dropped and counted; gaps in
+seq numbers are fine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import logging
+from collections.abc import Callable
+from typing import Any
+
+from procmem.core.voting import DEFAULT_MIN_FRAMES, DEFAULT_WINDOW, ExecutionVoter, Label, Segment
+from procmem.errors import ConfigError, SchemaError
+from procmem.services.service import Output, Service
+from procmem.wire import keys, messages
+
+log = logging.getLogger(__name__)
+
+
+def observed_label(obs: messages.Observation) -> Label:
+    """A frame's (object, action), or None (idle) when the hand does nothing or acts on nothing."""
+    if obs.action == messages.IDLE or obs.target is None:
+        return None
+    if not 0 <= obs.target < len(obs.objects):
+        raise SchemaError(
+            "Observation", f"target {obs.target} outside objects[{len(obs.objects)}]", "bad_target"
+        )
+    if obs.action not in messages.ACTIONS:
+        raise SchemaError("Observation", f"unknown action {obs.action!r}", "bad_action")
+    return (obs.objects[obs.target].label, obs.action)
+
+
+class VotingService(Service):
+    """Streams observations through an ``ExecutionVoter``; holds and forwards the demo marks."""
+
+    name = "voting"
+    inputs = (keys.OBSERVATION.suffix, keys.DEMO_CONTROL.suffix)
+    outputs = (keys.EXECUTION, keys.EXECUTION_DEMO)
+
+    def __init__(self, *, window: int = DEFAULT_WINDOW, min_frames: int = DEFAULT_MIN_FRAMES) -> None:
+        if window < 1:
+            raise ConfigError("--window", window, "must be >= 1")
+        if min_frames < 1:
+            raise ConfigError("--min-frames", min_frames, "must be >= 1")
+        self.voter = ExecutionVoter(window=window, min_frames=min_frames)
+        self.last_seq = -1
+        """Seq of the last observation processed in the current stream (the ack watermark)."""
+        self.held: collections.deque[messages.DemoControl] = collections.deque()
+        self.controls = 0
+        self.emitted = 0
+        self.executions = 0
+        self.dropped: collections.Counter[str] = collections.Counter()
+
+    def handle(self, key: str, msg: Any) -> list[Output]:
+        if key == keys.OBSERVATION.suffix and isinstance(msg, messages.Observation):
+            out = self._observe(msg)
+        elif key == keys.DEMO_CONTROL.suffix and isinstance(msg, messages.DemoControl):
+            out = self._control(msg)
+        else:
+            raise SchemaError(type(msg).__name__, f"not expected on {key}", "wrong_type")
+        self.emitted += len(out)
+        return out
+
+    def ack(self, key: str, msg: Any) -> messages.Ack:
+        return self.make_ack(frame_seq=self.last_seq, controls=self.controls, emitted=self.emitted)
+
+    def _observe(self, obs: messages.Observation) -> list[Output]:
+        if obs.seq <= self.last_seq:
+            self._drop("repeated" if obs.seq == self.last_seq else "out_of_order", obs.seq)
+            return []
+        out = self._release(lambda c: c.frame_seq < obs.seq)  # marks before a frame that never came
+        try:
+            out += self._publish(self.voter.push(obs.seq, obs.stamp_ns, observed_label(obs)))
+        except SchemaError as exc:  # seen but unusable: a missing frame for the vote, not for the marks
+            self._drop(exc.kind, obs.seq)
+        self.last_seq = obs.seq
+        return out + self._release(lambda c: c.frame_seq <= self.last_seq)
+
+    def _control(self, control: messages.DemoControl) -> list[Output]:
+        if control.frame_seq >= 0:
+            self.held.append(control)
+            return self._release(lambda c: c.frame_seq <= self.last_seq)
+        # a new stream: the frames held marks wait for can no longer come, so all go now, in order
+        self.held.append(control)
+        out = self._release(lambda c: True)
+        self.last_seq = -1
+        return out
+
+    def _release(self, ready: Callable[[messages.DemoControl], bool]) -> list[Output]:
+        """Forward held marks from the head while ``ready``, each after closing the open execution."""
+        out: list[Output] = []
+        while self.held and ready(self.held[0]):
+            out += self._publish(self.voter.flush())
+            out.append((keys.EXECUTION_DEMO, self.held.popleft()))
+            self.controls += 1
+        return out
+
+    def _publish(self, segments: list[Segment]) -> list[Output]:
+        out: list[Output] = []
+        for s in segments:
+            out.append((keys.EXECUTION, self._execution(s)))
+            self.executions += 1
+        return out
+
+    def _execution(self, s: Segment) -> messages.Execution:
+        return messages.Execution(
+            seq=self.executions,
+            stamp_ns=s.last_stamp_ns,
+            object=s.label[0],
+            action=s.label[1],
+            first_seq=s.first_seq,
+            last_seq=s.last_seq,
+            first_stamp_ns=s.first_stamp_ns,
+            last_stamp_ns=s.last_stamp_ns,
+            frames=s.frames,
+            vote_share=s.vote_share,
+        )
+
+    def _drop(self, kind: str, seq: int) -> None:
+        self.dropped[kind] += 1
+        if self.dropped[kind] == 1:
+            log.warning(
+                "voting: dropped an observation %s (seq %d <= %d); counting further ones",
+                kind,
+                seq,
+                self.last_seq,
+            )
+
+    def close(self) -> None:
+        if self.dropped:
+            log.info("voting: dropped observations %s", dict(self.dropped))
+
+
+def main(argv: list[str] | None = None) -> int:
+    from procmem import bus
+
+    parser = argparse.ArgumentParser(
+        prog="procmem run voting", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--window",
+        type=int,
+        default=DEFAULT_WINDOW,
+        help=f"majority window, frames (default {DEFAULT_WINDOW})",
+    )
+    parser.add_argument(
+        "--min-frames",
+        type=int,
+        default=DEFAULT_MIN_FRAMES,
+        help=f"shortest execution, frames; shorter runs are noise (default {DEFAULT_MIN_FRAMES})",
+    )
+    bus.add_bus_args(parser)
+    args = parser.parse_args(argv)
+    cfg = bus.bus_config_from_args(args)
+    return bus.run_service(lambda: VotingService(window=args.window, min_frames=args.min_frames), cfg)

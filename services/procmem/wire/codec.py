@@ -1,0 +1,157 @@
+"""msgpack codec for the typed messages, with strict validation on the way in.
+
+``encode(msg)`` gives the exact bytes put on the bus and the Zenoh encoding string;
+``decode(payload, encoding)`` rejects anything that is not msgpack, misses a field, has a field of
+the wrong type or carries an unknown schema name or major version, with a ``SchemaError`` whose
+``kind`` lets a service count each kind of rejection separately. Nothing is filled in by default.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from collections.abc import Callable
+from typing import Any, Literal
+
+import msgpack
+
+from procmem.errors import SchemaError
+from procmem.wire import messages
+
+ENCODING_PREFIX = "application/msgpack;schema="
+_SCHEMA_KEY = "schema"
+
+Check = Callable[[Any, str], Any]
+
+
+def encoding_of(cls: type[Any]) -> str:
+    """The Zenoh encoding string of a message type: ``application/msgpack;schema=Name/major``."""
+    return f"{ENCODING_PREFIX}{cls.SCHEMA}/{cls.MAJOR}"
+
+
+def parse_encoding(encoding: str) -> tuple[str, int]:
+    """Split an encoding string into (schema name, major); SchemaError if it is not procmem's."""
+    if not encoding.startswith(ENCODING_PREFIX):
+        raise SchemaError("?", f"encoding {encoding!r} is not {ENCODING_PREFIX}<Name>/<major>", "encoding")
+    name, _, major = encoding[len(ENCODING_PREFIX) :].partition("/")
+    if not major.isdigit():
+        raise SchemaError(name, f"encoding {encoding!r} has no major version", "encoding")
+    return name, int(major)
+
+
+def to_dict(msg: Any) -> dict[str, Any]:
+    """The plain map a message is packed as (nested messages become maps)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(msg):
+        out[f.name] = _plain(getattr(msg, f.name))
+    return out
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return to_dict(value)
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def encode(msg: Any) -> tuple[bytes, str]:
+    """Pack a top-level message; returns (payload, zenoh encoding)."""
+    cls = type(msg)
+    body = to_dict(msg)
+    body[_SCHEMA_KEY] = f"{cls.SCHEMA}/{cls.MAJOR}"
+    return msgpack.packb(body, use_bin_type=True), encoding_of(cls)
+
+
+def decode(payload: bytes, encoding: str | None = None, expected: type[Any] | None = None) -> Any:
+    """Unpack and validate a payload into its message class.
+
+    The schema named inside the payload wins; ``encoding`` (from Zenoh or an MCAP channel) and
+    ``expected`` must agree with it when given.
+    """
+    try:
+        body = msgpack.unpackb(payload, raw=False, strict_map_key=True)
+    except Exception as exc:  # msgpack raises several unrelated types for garbage input
+        raise SchemaError(
+            expected.SCHEMA if expected else "?", f"not msgpack ({exc})", "not_msgpack"
+        ) from None
+    if not isinstance(body, dict) or not isinstance(body.get(_SCHEMA_KEY), str):
+        raise SchemaError("?", "payload is not a procmem message map", "not_message")
+    name, _, major_text = body.pop(_SCHEMA_KEY).partition("/")
+    cls = messages.BY_SCHEMA.get(name)
+    if cls is None:
+        raise SchemaError(name, "unknown message type", "unknown_type")
+    if not major_text.isdigit() or int(major_text) != cls.MAJOR:
+        raise SchemaError(name, f"major version {major_text!r} is not {cls.MAJOR}", "version")
+    if encoding is not None and parse_encoding(encoding) != (name, cls.MAJOR):
+        raise SchemaError(name, f"payload does not match encoding {encoding!r}", "encoding")
+    if expected is not None and cls is not expected:
+        raise SchemaError(name, f"expected {expected.SCHEMA}", "wrong_type")
+    return _checker(cls)(body, name)
+
+
+_CHECKERS: dict[type[Any], Check] = {}
+
+
+def _checker(cls: type[Any]) -> Check:
+    if cls not in _CHECKERS:
+        _CHECKERS[cls] = _build_checker(cls)
+    return _CHECKERS[cls]
+
+
+def _build_checker(cls: type[Any]) -> Check:
+    hints = typing.get_type_hints(cls)
+    fields = [(f.name, _check_for(hints[f.name])) for f in dataclasses.fields(cls)]
+    names = {name for name, _ in fields}
+
+    def check(body: Any, where: str) -> Any:
+        if not isinstance(body, dict):
+            raise SchemaError(where, f"expected a map, got {type(body).__name__}", "wrong_type")
+        missing = [name for name in names if name not in body]
+        if missing:
+            raise SchemaError(where, f"missing field(s) {', '.join(sorted(missing))}", "missing_field")
+        return cls(**{name: chk(body[name], f"{where}.{name}") for name, chk in fields})
+
+    return check
+
+
+def _check_for(tp: Any) -> Check:
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        return _checker(tp)  # type: ignore[arg-type]
+    if origin in (types.UnionType, typing.Union):
+        args = typing.get_args(tp)
+        inner = _check_for(next(a for a in args if a is not type(None)))
+        return lambda v, where: None if v is None else inner(v, where)
+    if origin is list:
+        (item_tp,) = typing.get_args(tp)
+        item = _check_for(item_tp)
+
+        def check_list(v: Any, where: str) -> list[Any]:
+            if not isinstance(v, list):
+                raise SchemaError(where, f"expected a list, got {type(v).__name__}", "wrong_type")
+            return [item(x, f"{where}[{i}]") for i, x in enumerate(v)]
+
+        return check_list
+    if origin is Literal:
+        allowed = typing.get_args(tp)
+
+        def check_literal(v: Any, where: str) -> Any:
+            if v not in allowed:
+                raise SchemaError(where, f"{v!r} is not one of {list(allowed)}", "wrong_type")
+            return v
+
+        return check_literal
+    return _scalar(tp)
+
+
+def _scalar(tp: type[Any]) -> Check:
+    accepted: tuple[type, ...] = (int, float) if tp is float else (tp,)
+
+    def check(v: Any, where: str) -> Any:
+        if isinstance(v, bool) and tp is not bool or not isinstance(v, accepted):
+            raise SchemaError(where, f"expected {tp.__name__}, got {type(v).__name__}", "wrong_type")
+        return float(v) if tp is float else v  # type: ignore[arg-type]
+
+    return check

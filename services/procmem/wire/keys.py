@@ -1,0 +1,130 @@
+"""The key space, the message type on each key and its QoS: declared once, here.
+
+Every key lives under ``procmem/<namespace>/``. Services never spell key strings; they name a
+``Topic`` and the bus builds the key for its namespace. QoS classes:
+
+* ``stream``: camera frames (and their ground truth). Live mode: latest-only, congestion control
+  DROP and a subscriber ring of 2. Deterministic mode: BLOCK, reliable, FIFO.
+* ``lossless``: everything else. Always BLOCK, reliable, FIFO, so nothing is lost.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from procmem.errors import ConfigError
+from procmem.wire import messages
+
+QosClass = Literal["stream", "lossless"]
+QosMode = Literal["live", "deterministic"]
+
+ROOT = "procmem"
+DEFAULT_NAMESPACE = "default"
+NAMESPACE_ENV = "PROCMEM_NAMESPACE"
+SERVICES: tuple[str, ...] = ("capture", "segmentation", "recognition", "voting", "memory")
+"""The five pipeline processes, upstream first."""
+
+
+@dataclass(frozen=True, slots=True)
+class Topic:
+    """A key suffix, the message type it carries, its QoS class, who publishes and who listens."""
+
+    suffix: str
+    message: type[Any]
+    qos: QosClass
+    publisher: str
+    subscribers: tuple[str, ...]
+    description: str
+
+    def key(self, namespace: str) -> str:
+        """The full key expression for ``namespace``."""
+        return f"{ROOT}/{namespace}/{self.suffix}"
+
+
+FRAME = Topic("frame", messages.Frame, "stream", "capture, replay", ("segmentation",), "RGB-D frames")
+TRUTH = Topic(
+    "truth", messages.GroundTruth, "stream", "replay (sim recordings)", ("eval",), "renderer ground truth"
+)
+DEMO_CONTROL = Topic(
+    "demo/control",
+    messages.DemoControl,
+    "lossless",
+    "capture, replay, apps",
+    ("voting",),
+    "demonstration marks",
+)
+HYPOTHESES = Topic(
+    "hypotheses", messages.Hypotheses, "lossless", "segmentation", ("recognition",), "plane, objects, hand"
+)
+OBSERVATION = Topic(
+    "observation", messages.Observation, "lossless", "recognition", ("voting",), "per-frame recognition"
+)
+EXECUTION = Topic(
+    "execution", messages.Execution, "lossless", "voting", ("memory", "apps"), "voted executions"
+)
+EXECUTION_DEMO = Topic(
+    "execution/demo",
+    messages.DemoControl,
+    "lossless",
+    "voting",
+    ("memory",),
+    "demonstration marks, in order with the executions",
+)
+TASK_RECOGNIZED = Topic(
+    "task/recognized", messages.TaskRecognition, "lossless", "memory", ("apps",), "recognised task"
+)
+PROCEDURE_LEARNED = Topic(
+    "procedure/learned", messages.ProcedureLearned, "lossless", "memory", ("apps",), "learned procedures"
+)
+
+TOPICS: tuple[Topic, ...] = (
+    FRAME,
+    TRUTH,
+    DEMO_CONTROL,
+    HYPOTHESES,
+    OBSERVATION,
+    EXECUTION,
+    EXECUTION_DEMO,
+    TASK_RECOGNIZED,
+    PROCEDURE_LEARNED,
+)
+
+EXECUTION_STREAM = "execution/**"
+"""What the memory subscribes to: executions and the demonstration marks voting forwards, in order."""
+
+
+def ack_key(namespace: str, service: str) -> str:
+    """Where ``service`` publishes its lockstep progress (``Ack``)."""
+    return f"{ROOT}/{namespace}/ack/{service}"
+
+
+def alive_key(namespace: str, service: str) -> str:
+    """The liveliness token a service holds while it is ready."""
+    return f"{ROOT}/{namespace}/alive/{service}"
+
+
+def memory_key(namespace: str, path: str = "**") -> str:
+    """The procedural-memory queryable's key space."""
+    return f"{ROOT}/{namespace}/memory/{path}"
+
+
+def topic_for_key(key: str) -> Topic | None:
+    """The topic whose key (in any namespace) is ``key``, or None."""
+    parts = key.split("/", 2)
+    if len(parts) < 3 or parts[0] != ROOT:
+        return None
+    return next((t for t in TOPICS if t.suffix == parts[2]), None)
+
+
+_NAMESPACE = re.compile(r"^[A-Za-z0-9_\-]+$")
+
+
+def resolve_namespace(flag: str | None) -> str:
+    """Namespace precedence: the flag, then ``$PROCMEM_NAMESPACE``, then ``default``."""
+    value = flag or os.environ.get(NAMESPACE_ENV) or DEFAULT_NAMESPACE
+    if not _NAMESPACE.match(value):
+        raise ConfigError("namespace", value, "use letters, digits, '_' and '-' only")
+    return value

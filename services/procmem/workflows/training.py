@@ -1,0 +1,128 @@
+"""Training samples from sim recordings: segment every frame, then label what segmentation found.
+
+Object samples are the hypotheses matched to a ground-truth object at IoU >= 0.5 (one-to-one),
+labelled with that object's class. Action samples are the frames with a hand hypothesis,
+labelled with the truth's action, their features computed exactly as recognition computes them
+(same tracker, same target selection, the target's class as the tracker accumulates it from the
+trained object classifier's scores).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from procmem.adapters.hypotheses import segment_frame
+from procmem.core.actions import ActionTracker
+from procmem.core.classifiers import Forest, LinearOvR
+from procmem.core.matching import match_boxes
+from procmem.core.recognizer import OBJECT_DIM, PerceptionModel, frame_features, object_features
+from procmem.core.segment import SegmentParams
+from procmem.recording.labelled import labelled_frames
+from procmem.wire import messages
+
+OBJECT_C = 0.1
+"""Object SVM regularisation: held-out object accuracy 0.92 (0.91 at C = 1, 0.87 at C = 10)."""
+ACTION_TREES = 100
+"""Trees of the action forest: held-out action accuracy 0.798 (0.789 with 50 trees, 0.795 with
+300 at 3x the size and time); leaves of at least 3 frames (on the raw kinematics alone, 0.82 vs
+0.81 at 5 and 0.79 at 10)."""
+Segmented = list[tuple[messages.Hypotheses, messages.GroundTruth]]
+
+
+def segment_recording(path: Path, params: SegmentParams | None = None) -> Segmented:
+    """Every frame of a recording through segmentation, with its ground truth."""
+    params = params or SegmentParams()
+    return [(segment_frame(f, params)[0], t) for f, t in labelled_frames(path)]
+
+
+def object_samples(streams: Iterable[Segmented]) -> tuple[np.ndarray, np.ndarray]:
+    """(object features, labels) of the hypotheses matched to a truth object."""
+    descs: list[np.ndarray] = []
+    labels: list[str] = []
+    for stream in streams:
+        for hyps, truth in stream:
+            matched = match_boxes([h.box for h in hyps.objects], [o.box for o in truth.objects])
+            if not matched:
+                continue
+            idx = sorted(matched)
+            descs.append(object_features([hyps.objects[i] for i in idx], hyps.width))
+            labels.extend(truth.objects[matched[i]].label for i in idx)
+    if not labels:
+        return np.zeros((0, OBJECT_DIM)), np.zeros(0, str)
+    return np.vstack(descs), np.asarray(labels)
+
+
+def action_samples(
+    objects: LinearOvR, streams: Iterable[Segmented]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(action features, truth actions, truth objects acted on ('' when idle)) of every frame
+    with a hand, each stream from its start."""
+    feats: list[np.ndarray] = []
+    labels: list[str] = []
+    acted_on: list[str] = []
+    for stream in streams:
+        tracker = ActionTracker()
+        for hyps, truth in stream:
+            f = frame_features(objects, tracker, hyps)
+            if f.action is not None:
+                feats.append(f.action)
+                labels.append(truth.action)
+                acted_on.append(truth.object or "")
+    return np.vstack(feats), np.asarray(labels), np.asarray(acted_on)
+
+
+PRIOR_SMOOTHING = 30.0
+"""Frames added to every (object, action) count of ``action_prior``: the toaster (pushed down in
+31 training frames, nothing else) weighs its other actions 30/61. Measured (held-out action /
+target accuracy, exact executions train, cue): 1 -> 0.742 / 0.702, 9/12, 10/12 (a bread standing
+in the toaster and labelled toaster is then never moved); 20 -> 0.766 / 0.642, 10/12; 30 ->
+0.781 / 0.619, 10/12, 10/12; 50 -> 0.787 / 0.605, 8/12 (push_down lost again)."""
+
+
+def action_prior(
+    object_classes: np.ndarray, action_classes: np.ndarray, actions: np.ndarray, acted_on: np.ndarray
+) -> np.ndarray:
+    """(object classes, action classes): how often each action was done on each object in the
+    training frames (truth), smoothed, as p(action | object) over the non-idle actions divided
+    by its largest value; idle weighs 1, and an object never acted on weighs every action 1.
+
+    The forest sees the target's class as one of 34 features and calls the hand pressing the
+    toaster's lever put_down (0.45 against 0.3 for push_down); the data says the toaster is
+    only ever pushed down. Recognition multiplies the forest's shares by the target class's row."""
+    prior = np.ones((len(object_classes), len(action_classes)))
+    acts = [k for k, a in enumerate(action_classes) if a != messages.IDLE]
+    for i, c in enumerate(object_classes):
+        counts = np.array([np.sum((acted_on == c) & (actions == action_classes[k])) for k in acts], float)
+        p = counts + PRIOR_SMOOTHING
+        prior[i, acts] = p / p.max()
+    return prior
+
+
+@dataclass(frozen=True, slots=True)
+class TrainReport:
+    recordings: int
+    frames: int
+    object_samples: dict[str, int]
+    action_samples: dict[str, int]
+
+
+def _counts(y: np.ndarray) -> dict[str, int]:
+    values, counts = np.unique(y, return_counts=True)
+    return {str(v): int(c) for v, c in zip(values, counts, strict=True)}
+
+
+def train(
+    streams: list[Segmented], *, object_c: float = OBJECT_C, action_trees: int = ACTION_TREES
+) -> tuple[PerceptionModel, TrainReport]:
+    """Both classifiers from segmented recordings; deterministic (seeded forest, one thread)."""
+    X, y = object_samples(streams)
+    objects = LinearOvR(C=object_c).fit(X, y)
+    A, a, on = action_samples(objects, streams)
+    actions = Forest(n_estimators=action_trees).fit(A, a)
+    prior = action_prior(objects.classes_, actions.classes_, a, on)
+    report = TrainReport(len(streams), sum(len(s) for s in streams), _counts(y), _counts(a))
+    return PerceptionModel(objects=objects, actions=actions, action_prior=prior), report

@@ -1,0 +1,126 @@
+"""MemoryStore: schema version, WAL, refusal of corrupt/foreign/newer files, replay."""
+
+from __future__ import annotations
+
+import sqlite3
+from pathlib import Path
+
+import pytest
+
+from procmem.core.emart import ProceduralMemory
+from procmem.core.tasks import TASKS
+from procmem.errors import StoreError
+from procmem.persistence.store import SCHEMA_VERSION, Demonstration, MemoryStore, procedure_row, replay
+
+
+def _learn(store: MemoryStore, mem: ProceduralMemory, name: str, seq: list) -> int:  # type: ignore[type-arg]
+    prior = [d.executions for d in store.demonstrations() if d.name == name]
+    j = mem.consolidate([*prior, seq], name)
+    store.record(Demonstration(name, seq, 7), [procedure_row(mem, j)])
+    return j
+
+
+def test_new_database_has_version_and_wal(tmp_path: Path) -> None:
+    path = tmp_path / "m.sqlite3"
+    MemoryStore(path).close()
+    db = sqlite3.connect(path)
+    assert db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+    assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+
+
+def test_replay_rebuilds_the_same_memory(tmp_path: Path) -> None:
+    path = tmp_path / "m.sqlite3"
+    store, mem = MemoryStore(path), ProceduralMemory()
+    for name, seq in TASKS.items():
+        _learn(store, mem, name, list(seq))
+    noisy = [("bottle", "grasp"), ("cup", "move"), ("bottle", "tilt"), ("bottle", "put_down")]
+    _learn(store, mem, "pour-bottle", noisy)
+    _learn(store, mem, "pour-bottle", noisy)  # 3 demos: the noisy one now wins the vote
+    store.close()
+    again = MemoryStore(path)
+    back = ProceduralMemory()
+    by_name = replay(again, back)
+    assert len(by_name["pour-bottle"]) == 3
+    assert back.names_ == mem.names_ and back.recall(1) == noisy
+    assert (back.f3_.weights_[0] == mem.f3_.weights_[0]).all()
+    assert [p.sequence for p in again.procedures()] == [mem.recall(j) for j in range(4)]
+
+
+def test_corrupt_file_is_refused_and_untouched(tmp_path: Path) -> None:
+    path = tmp_path / "m.sqlite3"
+    path.write_bytes(b"this is not a database" * 100)
+    before = path.read_bytes()
+    with pytest.raises(StoreError, match="not a usable"):
+        MemoryStore(path)
+    assert path.read_bytes() == before
+
+
+def test_newer_version_is_refused_and_untouched(tmp_path: Path) -> None:
+    path = tmp_path / "m.sqlite3"
+    MemoryStore(path).close()
+    db = sqlite3.connect(path)
+    db.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 1}")
+    db.commit()
+    db.close()
+    before = path.read_bytes()
+    with pytest.raises(StoreError, match="newer"):
+        MemoryStore(path)
+    assert path.read_bytes() == before
+
+
+def test_foreign_database_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "other.sqlite3"
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE t (x)")
+    db.commit()
+    db.close()
+    with pytest.raises(StoreError, match="not a procmem"):
+        MemoryStore(path)
+
+
+def test_inconsistent_procedures_are_reported(tmp_path: Path) -> None:
+    path = tmp_path / "m.sqlite3"
+    store, mem = MemoryStore(path), ProceduralMemory()
+    _learn(store, mem, "t", [("a", "x")])
+    store.close()
+    db = sqlite3.connect(path)
+    db.execute('UPDATE procedures SET sequence = \'[["b", "y"]]\'')
+    db.commit()
+    db.close()
+    with pytest.raises(StoreError, match="do not match"):
+        replay(MemoryStore(path), ProceduralMemory())
+
+
+def test_export_import_round_trip_through_the_cli(tmp_path: Path) -> None:
+    import json
+    import subprocess
+
+    from tests.conftest import procmem_cmd
+
+    src = tmp_path / "a.sqlite3"
+    store, mem = MemoryStore(src), ProceduralMemory()
+    for name, seq in TASKS.items():
+        _learn(store, mem, name, list(seq))
+    _learn(store, mem, "sort-toys", [("toy", "grasp")])
+    store.close()
+    out = tmp_path / "m.json"
+    done = subprocess.run(
+        procmem_cmd("memory", "export", "--db", str(src), "-o", str(out)), capture_output=True
+    )
+    assert done.returncode == 0, done.stderr
+    data = json.loads(out.read_text())
+    assert len(data["demonstrations"]) == 5 and data["schema_version"] == SCHEMA_VERSION
+    dst = tmp_path / "b.sqlite3"
+    done = subprocess.run(procmem_cmd("memory", "import", str(out), "--db", str(dst)), capture_output=True)
+    assert done.returncode == 0, done.stderr
+    back = MemoryStore(dst)
+    assert back.procedures() == MemoryStore(src).procedures()
+    assert replay(back, ProceduralMemory())["sort-toys"] == [list(TASKS["sort-toys"]), [("toy", "grasp")]]
+    (tmp_path / "bad.json").write_text('{"format": "something else"}')
+    for args in (
+        ("import", str(tmp_path / "bad.json"), "--db", str(dst)),
+        ("export", "--db", str(tmp_path / "no")),
+    ):
+        done = subprocess.run(procmem_cmd("memory", *args), capture_output=True, text=True)
+        assert done.returncode == 1
+        assert done.stderr.startswith("procmem: error:") and len(done.stderr.strip().splitlines()) == 1

@@ -1,0 +1,79 @@
+from __future__ import annotations
+
+import msgpack
+import pytest
+
+from procmem.errors import SchemaError
+from procmem.wire import codec, messages
+from tests.examples import EXAMPLES
+
+
+def test_every_message_type_has_an_example() -> None:
+    assert set(EXAMPLES) == set(messages.TOP_LEVEL)
+
+
+@pytest.mark.parametrize("cls", messages.TOP_LEVEL, ids=lambda c: c.SCHEMA)
+def test_round_trip_is_exact(cls: type) -> None:
+    msg = EXAMPLES[cls]
+    payload, encoding = codec.encode(msg)
+    assert encoding == f"application/msgpack;schema={cls.SCHEMA}/1"
+    assert codec.decode(payload, encoding) == msg
+    assert codec.encode(codec.decode(payload))[0] == payload
+
+
+def _body(msg: object) -> dict:
+    return msgpack.unpackb(codec.encode(msg)[0])
+
+
+def test_not_msgpack_is_rejected() -> None:
+    with pytest.raises(SchemaError) as err:
+        codec.decode(b"\xc1\xc1garbage")
+    assert err.value.kind == "not_msgpack"
+
+
+def test_missing_field_is_rejected() -> None:
+    body = _body(EXAMPLES[messages.Execution])
+    del body["object"]
+    with pytest.raises(SchemaError, match="missing field.*object") as err:
+        codec.decode(msgpack.packb(body))
+    assert err.value.kind == "missing_field"
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("frames", "9"), ("object", 3), ("vote_share", True), ("first_seq", 1.5)]
+)
+def test_wrong_type_is_rejected(field: str, value: object) -> None:
+    body = _body(EXAMPLES[messages.Execution])
+    body[field] = value
+    with pytest.raises(SchemaError) as err:
+        codec.decode(msgpack.packb(body))
+    assert err.value.kind == "wrong_type"
+
+
+def test_nested_wrong_type_names_the_path() -> None:
+    body = _body(EXAMPLES[messages.Hypotheses])
+    body["objects"][1]["patch"] = "text"
+    with pytest.raises(SchemaError, match=r"objects\[1\]\.patch"):
+        codec.decode(msgpack.packb(body, use_bin_type=True))
+
+
+def test_unknown_major_version_is_rejected() -> None:
+    body = _body(EXAMPLES[messages.Frame])
+    body["schema"] = "Frame/2"
+    with pytest.raises(SchemaError, match="major version") as err:
+        codec.decode(msgpack.packb(body, use_bin_type=True))
+    assert err.value.kind == "version"
+
+
+def test_encoding_must_match_payload() -> None:
+    payload, _ = codec.encode(EXAMPLES[messages.Execution])
+    with pytest.raises(SchemaError) as err:
+        codec.decode(payload, "application/msgpack;schema=Frame/1")
+    assert err.value.kind == "encoding"
+
+
+def test_literal_fields_are_checked() -> None:
+    body = _body(EXAMPLES[messages.DemoControl])
+    body["command"] = "pause"
+    with pytest.raises(SchemaError, match="pause"):
+        codec.decode(msgpack.packb(body))
