@@ -54,7 +54,9 @@ def test_services_are_the_router_and_the_five_processes() -> None:
 def test_every_command_is_a_procmem_run_target(name: str, command: list[str]) -> None:
     assert command[:3] == ["procmem", "run", name]
     assert name in PROCESSES
-    assert importlib.util.find_spec(f"procmem.services.{name}") is not None, f"procmem.services.{name} does not exist"
+    assert importlib.util.find_spec(f"procmem.services.{name}") is not None, (
+        f"procmem.services.{name} does not exist"
+    )
 
 
 def test_health_dependencies_and_environment() -> None:

@@ -43,6 +43,8 @@ log = logging.getLogger(__name__)
 
 REPORT_S = 5.0
 """Seconds between progress log lines."""
+OUTPUTS = (keys.FRAME, keys.DEMO_CONTROL)
+"""What capture publishes (the secured bus lets it publish nothing else)."""
 
 
 Publish = Callable[[keys.Topic, Any], None]
@@ -230,8 +232,8 @@ def run(
 ) -> CaptureStats:
     """Hold the capture liveliness token and stream ``source`` onto the bus."""
     with bus.Bus(cfg, "capture") as b:
-        b.publisher(keys.FRAME)
-        b.publisher(keys.DEMO_CONTROL)
+        for topic in OUTPUTS:
+            b.publisher(topic)
         b.alive()
         log.info(
             "capture: %s -> %s (namespace %s, qos %s)",
