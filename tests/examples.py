@@ -30,6 +30,7 @@ EXAMPLES: dict[type, Any] = {
         fy=285.17,
         cx=159.5,
         cy=119.5,
+        gravity=[0.0, 0.8, 0.6],
     ),
     m.GroundTruth: m.GroundTruth(
         seq=3,

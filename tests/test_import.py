@@ -142,3 +142,175 @@ def test_bad_pairs_input_and_unwritable_output(tmp_path: Path) -> None:
             r.stderr
         )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pcl"]
+
+
+HRT1 = FIXTURES / "hrt1"
+HRT1_CAMERA = ("--fx", "574.0527954", "--fy", "574.0527954", "--cx", "319.5", "--cy", "239.5")
+HRT1_FLAGS = ("--color", "rgb/*.jpg", "--depth", "depth/*.png", "--depth-scale", "1000", *HRT1_CAMERA)
+
+
+def test_hrt1_frames_import_as_a_demonstration_with_gravity_from_the_poses(tmp_path: Path) -> None:
+    out = tmp_path / "task1.mcap"
+    r = run(
+        "frames",
+        str(HRT1),
+        *HRT1_FLAGS,
+        "--fps",
+        "10",
+        "--pose",
+        "pose/*.npz",
+        "--task",
+        "sort-toys",
+        "-o",
+        str(out),
+    )
+    assert r.returncode == 0, r.stderr
+    got = frames(out)
+    start, *shown, end = got
+    assert (start.command, start.task, start.frame_seq) == ("start", "sort-toys", -1)
+    assert (end.command, end.task, end.frame_seq) == ("end", "sort-toys", 3)
+    assert [f.seq for f in shown] == [0, 1, 2, 3]
+    assert [f.stamp_ns - shown[0].stamp_ns for f in shown] == [0, 100_000_000, 200_000_000, 300_000_000]
+    assert start.stamp_ns < shown[0].stamp_ns and end.stamp_ns > shown[-1].stamp_ns
+    names = sorted(p.stem for p in (HRT1 / "rgb").glob("*.jpg"))
+    for f, name in zip(shown, names, strict=True):
+        colour, depth = frame_arrays(f)
+        assert np.array_equal(colour, cv2.imread(str(HRT1 / "rgb" / f"{name}.jpg")))
+        assert np.array_equal(depth, cv2.imread(str(HRT1 / "depth" / f"{name}.png"), cv2.IMREAD_UNCHANGED))
+        rotation = np.load(HRT1 / "pose" / f"{name}.npz")["RT_camera"][:3, :3]
+        # the camera's gravity is the base's -z seen from the camera, and it points down the image
+        assert np.allclose(rotation @ np.array(f.gravity), [0, 0, -1], atol=1e-6)
+        assert f.gravity[1] > 0.9
+        assert (f.depth_scale, f.fx, f.cy) == (1000.0, 574.0527954, 239.5)
+
+
+def test_without_a_task_the_recording_is_a_cue(tmp_path: Path) -> None:
+    out = tmp_path / "cue.mcap"
+    r = run("frames", str(HRT1), *HRT1_FLAGS, "--fps", "30", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    reset, *shown = frames(out)
+    assert (reset.command, reset.task, reset.frame_seq) == ("reset", "hrt1", -1)
+    assert len(shown) == 4 and all(f.gravity is None for f in shown)
+    assert shown[1].stamp_ns - shown[0].stamp_ns == round(1e9 / 30)
+
+
+def test_metric_npy_depth_rgb_swapped_colour_and_camera_files(tmp_path: Path) -> None:
+    """gqcnn's layout (float metres in .npy of shape (h, w, 1), an autolab .intr and .tf) and UCN's
+    camera_params.json, made from the TUM frames."""
+    folder = tmp_path / "clutter"
+    folder.mkdir()
+    depth_png = sorted((TUM / "depth").glob("*.png"))
+    for i, (rgb, d) in enumerate(zip(sorted((TUM / "rgb").glob("*.png")), depth_png, strict=True)):
+        for k in (i, i + 10):  # natural order: 0, 1, 10, 11 (plain text would put 10 before 2)
+            cv2.imwrite(str(folder / f"color_{k}.png"), cv2.imread(str(rgb))[..., ::-1])
+            metres = cv2.imread(str(d), cv2.IMREAD_UNCHANGED).astype(np.float32) / 5000
+            np.save(folder / f"depth_{k}.npy", metres[..., None])
+    (folder / "cam.intr").write_text(
+        '{"_fx": 520.9, "_fy": 521.0, "_cx": 325.1, "_cy": 249.7, "_frame": "x"}'
+    )
+    (folder / "cam.tf").write_text("cam\nworld\n0.2 0.0 0.9\n1 0 0\n0 -1 0\n0 0 -1\n")
+    out = tmp_path / "c.mcap"
+    r = run(
+        "frames", str(folder), "--color", "color_*.png", "--depth", "depth_*.npy", "--camera", "cam.intr",
+        "--pose", "cam.tf", "--swap-rb", "--fps", "1", "-o", str(out),
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    _, *shown = frames(out)
+    assert len(shown) == 4 and all(f.gravity == [0.0, 0.0, 1.0] for f in shown)  # looking straight down
+    assert (shown[0].fx, shown[0].cy, shown[0].depth_scale) == (520.9, 249.7, 1000.0)
+    for f, d in zip(shown, depth_png + depth_png, strict=True):
+        tum_units = cv2.imread(str(d), cv2.IMREAD_UNCHANGED).astype(np.int64)
+        colour, depth = frame_arrays(f)
+        # 5000 units per metre stored as mm: within half a millimetre, holes kept as holes
+        assert np.abs(depth.astype(np.int64) * 5 - tum_units).max() <= 3 and np.array_equal(
+            depth == 0, tum_units == 0
+        )
+    assert np.array_equal(frame_arrays(shown[0])[0], cv2.imread(str(sorted((TUM / "rgb").glob("*.png"))[0])))
+    (folder / "camera_params.json").write_text(
+        '{"fx": 520.9, "fy": 521.0, "x_offset": 325.1, "y_offset": 249.7}'
+    )
+    r = run(
+        "frames", str(folder), "--color", "color_*.png", "--depth", "depth_*.npy", "--camera",
+        "camera_params.json", "--fx", "500", "--gravity", "0,2,0", "--fps", "1", "--task", "t", "-o", str(out),
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    start, first, *_ = frames(out)
+    assert start.command == "start" and (first.fx, first.fy, first.cx) == (500.0, 521.0, 325.1)
+    assert first.gravity == [0.0, 1.0, 0.0]
+
+
+def hrt1_copy(tmp_path: Path, how: str) -> Path:
+    folder = tmp_path / "hrt1"
+    shutil.copytree(HRT1, folder)
+    depth = sorted((folder / "depth").glob("*.png"))
+    if how == "count":
+        depth[-1].unlink()
+    elif how == "unreadable":
+        depth[1].write_bytes(b"not a png")
+    elif how == "size":
+        cv2.imwrite(str(depth[2]), cv2.imread(str(depth[2]), cv2.IMREAD_UNCHANGED)[:240, :320])
+    elif how == "8-bit depth":
+        cv2.imwrite(str(depth[0]), np.zeros((480, 640), np.uint8))
+    elif how == "pose":
+        next((folder / "pose").glob("*.npz")).write_bytes(b"PK garbage")
+    return folder
+
+
+@pytest.mark.parametrize(
+    ("how", "extra", "says"),
+    [
+        ("ok", ("--color", "colour/*.jpg"), "matches no file"),
+        ("count", (), "match 4 colour but 3 depth files"),
+        ("unreadable", (), "cannot be read as an image"),
+        ("size", (), "colour 640x480 but depth 320x240"),
+        ("8-bit depth", (), "must be 16-bit"),
+        ("ok", ("--pose", "pose/0000[01]*.npz"), "matches 2 files for 4 frames"),
+        ("pose", ("--pose", "pose/*.npz"), "cannot be read as a camera-to-world transform"),
+        ("ok", ("--depth-scale", "0"), "must be positive"),
+        ("ok", ("--fx", "-1"), "must be positive"),
+        ("ok", ("--fps", "0"), "must be positive"),
+    ],
+)
+def test_bad_frames_input_is_one_line_and_leaves_no_file(
+    tmp_path: Path, how: str, extra: tuple[str, ...], says: str
+) -> None:
+    folder = hrt1_copy(tmp_path, how)
+    out = tmp_path / "out" / "x.mcap"
+    out.parent.mkdir()
+    r = run("frames", str(folder), *HRT1_FLAGS, "--fps", "10", *extra, "-o", str(out))
+    assert r.returncode == 1 and r.stderr.count("\n") == 1 and r.stderr.startswith("procmem: error:"), (
+        r.stderr
+    )
+    assert says in r.stderr, r.stderr
+    assert list(out.parent.iterdir()) == []
+
+
+def test_integer_depth_needs_its_scale(tmp_path: Path) -> None:
+    r = run(
+        "frames",
+        str(HRT1),
+        "--color",
+        "rgb/*.jpg",
+        "--depth",
+        "depth/*.png",
+        *HRT1_CAMERA,
+        "--fps",
+        "10",
+        "-o",
+        str(tmp_path / "x.mcap"),
+    )
+    assert r.returncode == 1 and "give --depth-scale" in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    r = run(
+        "frames",
+        str(HRT1),
+        "--color",
+        "rgb/*.jpg",
+        "--depth",
+        "depth/*.png",
+        "--fps",
+        "10",
+        "-o",
+        str(tmp_path / "x.mcap"),
+    )
+    assert r.returncode == 1 and "give --fx --fy --cx --cy or --camera" in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -67,7 +67,7 @@ def test_watch_prints_one_decoded_line_per_message_and_survives_garbage(router: 
     for text in lines:
         by_key.setdefault(text.split(" ", 1)[0], []).append(text)
     frame_ok, frame_bad = sorted(by_key["procmem/test/frame"], key=lambda s: "REJECTED" in s)
-    assert frame_ok.startswith("procmem/test/frame Frame/1 seq=3 ")
+    assert frame_ok.startswith("procmem/test/frame Frame/2 seq=3 ")
     assert "color=<6 bytes>" in frame_ok and "depth=<4 bytes>" in frame_ok and "width=2" in frame_ok
     assert frame_bad.startswith("procmem/test/frame REJECTED (not_msgpack): ")
     (execution,) = by_key["procmem/test/execution"]
@@ -86,7 +86,7 @@ def test_watch_json_gives_full_messages(router: Router) -> None:
         out, err = proc.communicate(timeout=20)
     assert proc.returncode == 0, err
     rows = sorted((json.loads(text) for text in out.splitlines()), key=lambda r: "rejected" in r)
-    assert rows[0]["schema"] == "Frame/1" and rows[0]["key"] == "procmem/test/frame"
+    assert rows[0]["schema"] == "Frame/2" and rows[0]["key"] == "procmem/test/frame"
     assert rows[0]["message"]["width"] == frame.width and rows[0]["message"]["color"] == "AQIDBAUG"
     assert rows[1]["rejected"] == "not_msgpack"
 

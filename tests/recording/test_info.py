@@ -29,9 +29,9 @@ def test_info_describes_channels(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     out = done.stdout
     assert f"Messages:          {len(items)}\n" in out and "Duration:          0.310s" in out
-    assert "zstd" in out and "Schemas:           DemoControl/1, Frame/1" in out
+    assert "zstd" in out and "Schemas:           DemoControl/1, Frame/2" in out
     frame_line = next(line for line in out.splitlines() if "procmem/default/frame " in line)
-    assert "Count: 30" in frame_line and "Schema: Frame/1" in frame_line and "Rate: 100.00 Hz" in frame_line
+    assert "Count: 30" in frame_line and "Schema: Frame/2" in frame_line and "Rate: 100.00 Hz" in frame_line
 
 
 def damaged(tmp_path: Path, kind: str) -> Path:

@@ -16,7 +16,7 @@ def test_every_message_type_has_an_example() -> None:
 def test_round_trip_is_exact(cls: type) -> None:
     msg = EXAMPLES[cls]
     payload, encoding = codec.encode(msg)
-    assert encoding == f"application/msgpack;schema={cls.SCHEMA}/1"
+    assert encoding == f"application/msgpack;schema={cls.SCHEMA}/{cls.MAJOR}"
     assert codec.decode(payload, encoding) == msg
     assert codec.encode(codec.decode(payload))[0] == payload
 
@@ -59,10 +59,30 @@ def test_nested_wrong_type_names_the_path() -> None:
 
 def test_unknown_major_version_is_rejected() -> None:
     body = _body(EXAMPLES[messages.Frame])
-    body["schema"] = "Frame/2"
+    body["schema"] = "Frame/3"
     with pytest.raises(SchemaError, match="major version") as err:
         codec.decode(msgpack.packb(body, use_bin_type=True))
     assert err.value.kind == "version"
+
+
+def test_a_frame_of_major_1_decodes_with_gravity_unknown() -> None:
+    body = _body(EXAMPLES[messages.Frame])
+    del body["gravity"]
+    body["schema"] = "Frame/1"
+    old = msgpack.packb(body, use_bin_type=True)
+    frame = codec.decode(old, "application/msgpack;schema=Frame/1")
+    assert frame.gravity is None and frame.color == EXAMPLES[messages.Frame].color
+    with pytest.raises(SchemaError) as err:  # the payload's version and the channel's must agree
+        codec.decode(old, "application/msgpack;schema=Frame/2")
+    assert err.value.kind == "encoding"
+
+
+def test_a_frame_of_major_2_needs_its_gravity_field() -> None:
+    body = _body(EXAMPLES[messages.Frame])
+    del body["gravity"]
+    with pytest.raises(SchemaError, match="gravity") as err:
+        codec.decode(msgpack.packb(body, use_bin_type=True))
+    assert err.value.kind == "missing_field"
 
 
 def test_encoding_must_match_payload() -> None:

@@ -43,6 +43,7 @@ def make_frame(
     cx: float,
     cy: float,
     frame_id: str = "camera",
+    gravity: list[float] | None = None,
 ) -> Frame:
     """A bgr8 Frame from arrays (depth must already be uint16 in ``depth_scale`` units per metre)."""
     if bgr.shape[:2] != depth.shape or bgr.ndim != 3 or bgr.shape[2] != 3:
@@ -61,4 +62,5 @@ def make_frame(
         fy=float(fy),
         cx=float(cx),
         cy=float(cy),
+        gravity=None if gravity is None else [float(v) for v in gravity],
     )

@@ -1,5 +1,18 @@
 """``procmem import``: real RGB-D recordings into procmem MCAP files (frames on ``procmem/<ns>/frame``).
 
+``frames`` reads any folder of colour and depth images: ``--color`` and ``--depth`` are globs
+relative to DIR (``**`` recurses), paired in natural sorted order (``2`` before ``10``). Colour is
+JPEG, PNG or TIFF (``--swap-rb`` for files that hold an RGB array saved as BGR); depth is a
+16-bit image or ``.npy`` array in ``--depth-scale`` units per metre (required for integer depth:
+1000 for mm, 5000 for TUM), or a float ``.npy`` array in metres (stored as mm). Intrinsics come
+from ``--fx --fy --cx --cy`` or a ``--camera`` JSON file (``{fx, fy, cx, cy[, depth_scale]}``,
+UCN's ``camera_params.json``, autolab's ``.intr`` or a 3x3 ``K``; a path, or a name inside DIR);
+flags win over the file. Stamps are a fixed epoch + seq / ``--fps``. Gravity, when the source
+knows it: ``--pose GLOB`` (camera-to-world transforms, world z up: ``.npz`` with ``RT_camera``,
+``.npy``, text, autolab ``.tf``; one file for a fixed camera) or ``--gravity X,Y,Z`` in the
+camera frame. ``--task NAME`` writes the recording as a demonstration of NAME (``start`` and
+``end`` marks around the frames); without it the recording is a cue (a ``reset`` mark first).
+
 ``tum`` reads the TUM RGB-D folder format (``rgb.txt``, ``depth.txt``, ``rgb/``, ``depth/``;
 depth 5000 units per metre; colour and depth associated by nearest timestamp, at most
 ``--max-difference`` seconds apart; intrinsics of the fr1, fr2 or fr3 Kinect). ``pairs`` reads
@@ -7,8 +20,16 @@ a folder of PNG pairs (``X_rgb.png``+``X_depth.png``, ``X-color.png``+``X-depth.
 ``X_color.png``+``X_depth.png`` or ``X.png``+``X_depth.png``) with ``intrinsics.json``:
 ``{"fx": 525, "fy": 525, "cx": 319.5, "cy": 239.5, "depth_scale": 1000}``.
 
+A glob that matches nothing, colour and depth counts or sizes that disagree, an unreadable
+image: one line naming it, exit status 1, and no output file.
+
 Examples::
 
+    procmem import frames ../shared/data/hrt1-pickplace/task_1_4s --color 'rgb/*.jpg' \\
+        --depth 'depth/*.png' --depth-scale 1000 --fx 574.05 --fy 574.05 --cx 319.5 --cy 239.5 \\
+        --fps 10 --pose 'pose/*.npz' --task sort-toys -o task1.mcap
+    procmem import frames ../shared/data/ucn-tabletop --color '*-color.png' --depth '*-depth.png' \\
+        --depth-scale 1000 --camera camera_params.json --fps 1 -o ucn.mcap
     procmem import tum rgbd_dataset_freiburg2_desk -o desk.mcap
     procmem import tum rgbd_dataset_freiburg1_xyz --camera fr1 -o xyz.mcap
     procmem import pairs ../shared/data/pcl-kinect --intrinsics pcl.json -o pcl.mcap
@@ -21,15 +42,48 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from procmem.errors import ConfigError
+
+INTRINSICS = ("fx", "fy", "cx", "cy")
+
+
+def _vector(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not three comma-separated numbers") from None
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r} is not three comma-separated numbers")
+    return values
+
 
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "import",
-        help="import real RGB-D recordings (TUM folders, PNG pairs) into MCAP",
+        help="import real RGB-D recordings (image folders, TUM folders, PNG pairs) into MCAP",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     kinds = p.add_subparsers(dest="import_kind", metavar="FORMAT", required=True)
+    frames = kinds.add_parser("frames", help="any folder of colour and depth images (globs)")
+    frames.add_argument("folder", type=Path, metavar="DIR")
+    frames.add_argument("--color", required=True, metavar="GLOB", help="colour images, relative to DIR")
+    frames.add_argument(
+        "--depth", required=True, metavar="GLOB", help="depth images or .npy, relative to DIR"
+    )
+    frames.add_argument("--depth-scale", type=float, metavar="UNITS_PER_METRE", help="depth units per metre")
+    for name in INTRINSICS:
+        frames.add_argument(f"--{name}", type=float, help=f"intrinsic {name}, pixels")
+    frames.add_argument("--camera", type=Path, metavar="FILE", help="JSON camera file instead of the flags")
+    frames.add_argument("--fps", type=float, required=True, help="frame rate the stamps are spaced at")
+    frames.add_argument("--task", metavar="NAME", help="a demonstration of NAME (default: a cue)")
+    where = frames.add_mutually_exclusive_group()
+    where.add_argument(
+        "--pose", metavar="GLOB", help="camera-to-world transforms (world z up), relative to DIR"
+    )
+    where.add_argument("--gravity", type=_vector, metavar="X,Y,Z", help="gravity in the camera frame")
+    frames.add_argument("--swap-rb", action="store_true", help="colour files hold R and B swapped")
+    frames.add_argument("--frame-id", default="camera", help="camera frame name (camera)")
     tum = kinds.add_parser("tum", help="a TUM RGB-D sequence folder")
     tum.add_argument("folder", type=Path)
     tum.add_argument("--camera", default="fr2", choices=("fr1", "fr2", "fr3"), help="Kinect intrinsics (fr2)")
@@ -40,40 +94,58 @@ def register(sub: Any) -> None:
         "--intrinsics", type=Path, help="JSON {fx, fy, cx, cy, depth_scale} (FOLDER/intrinsics.json)"
     )
     pairs.add_argument("--fps", type=float, default=30.0, help="frame rate the stamps are spaced at")
-    for q in (tum, pairs):
+    for q in (frames, tum, pairs):
         q.add_argument("-o", "--out", type=Path, required=True, help="output .mcap file")
         q.add_argument("--namespace", default="default", help="key namespace inside the file")
         q.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    import itertools
+def camera_of(args: argparse.Namespace) -> Any:
+    """The Camera of ``import frames``' flags over its ``--camera`` file (either may be partial)."""
+    from procmem.recording.importers import Camera, read_camera
 
-    from procmem.errors import ConfigError, RecordingError
+    given = {k: getattr(args, k) for k in INTRINSICS}
+    scale = args.depth_scale
+    if args.camera is not None:
+        path = args.camera if args.camera.exists() or args.camera.is_absolute() else args.folder / args.camera
+        cam = read_camera(path)
+        given = {k: v if v is not None else getattr(cam, k) for k, v in given.items()}
+        scale = scale if scale is not None else cam.depth_scale
+    missing = [k for k, v in given.items() if v is None]
+    if missing:
+        raise ConfigError("intrinsics", None, f"give --{' --'.join(missing)} or --camera FILE")
+    if not (given["fx"] > 0 and given["fy"] > 0) or (scale is not None and not scale > 0):
+        raise ConfigError("intrinsics", given, "fx, fy and --depth-scale must be positive")
+    return Camera(**given, depth_scale=scale)
+
+
+def run(args: argparse.Namespace) -> int:
     from procmem.recording import importers
-    from procmem.recording.writer import RecordingWriter
     from procmem.wire import keys
 
-    if args.import_kind == "tum":
+    namespace = keys.resolve_namespace(args.namespace)
+    task, demonstration = None, False
+    if args.import_kind == "frames":
+        files = importers.frame_files(
+            args.folder,
+            args.color,
+            args.depth,
+            camera_of(args),
+            args.fps,
+            poses=args.pose,
+            gravity=args.gravity,
+            swap_rb=args.swap_rb,
+            frame_id=args.frame_id,
+        )
+        frames = importers.read_frames(files)
+        task, demonstration = (args.task, True) if args.task else (args.folder.resolve().name, False)
+    elif args.import_kind == "tum":
         frames = importers.read_tum(args.folder, args.camera, args.max_difference)
     else:
         if not args.fps > 0:
             raise ConfigError("fps", args.fps, "must be positive")
         frames = importers.read_pairs(args.folder, args.fps, args.intrinsics)
-    key = keys.FRAME.key(keys.resolve_namespace(args.namespace))
-    out: Path = args.out
-    tmp = out.with_name(f".{out.name}.partial")
-    n = 0
-    try:
-        first = next(frames)  # validate the input before creating any file
-        with RecordingWriter(tmp) as writer:
-            for frame in itertools.chain([first], frames):
-                writer.write_message(key, frame, log_time_ns=frame.stamp_ns)
-                n += 1
-        tmp.replace(out)
-    except OSError as exc:
-        raise RecordingError(f"cannot write {out}: {exc.strerror}") from None
-    finally:
-        tmp.unlink(missing_ok=True)
-    print(f"{out}: {n} frames from {args.folder}")
+    n = importers.write_frames(args.out, frames, namespace=namespace, task=task, demonstration=demonstration)
+    kind = f"a demonstration of {task}" if demonstration else "a cue" if task is not None else "frames"
+    print(f"{args.out}: {n} frames from {args.folder} ({kind})")
     return 0

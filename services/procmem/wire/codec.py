@@ -24,6 +24,13 @@ _SCHEMA_KEY = "schema"
 
 Check = Callable[[Any, str], Any]
 
+UPGRADES: dict[tuple[str, int], Callable[[dict[str, Any]], dict[str, Any]]] = {
+    ("Frame", 1): lambda body: {**body, "gravity": None},
+}
+"""Older majors that still decode: each turns a body of that version into the current one. Only a
+major that added nullable fields can have one (its old payloads mean "unknown" there); anything
+else stays a ``version`` error. Recordings keep the bytes they were made with."""
+
 
 def encoding_of(cls: type[Any]) -> str:
     """The Zenoh encoding string of a message type: ``application/msgpack;schema=Name/major``."""
@@ -82,12 +89,16 @@ def decode(payload: bytes, encoding: str | None = None, expected: type[Any] | No
     cls = messages.BY_SCHEMA.get(name)
     if cls is None:
         raise SchemaError(name, "unknown message type", "unknown_type")
-    if not major_text.isdigit() or int(major_text) != cls.MAJOR:
+    major = int(major_text) if major_text.isdigit() else None
+    upgrade = UPGRADES.get((name, major)) if major is not None else None
+    if major != cls.MAJOR and upgrade is None:
         raise SchemaError(name, f"major version {major_text!r} is not {cls.MAJOR}", "version")
-    if encoding is not None and parse_encoding(encoding) != (name, cls.MAJOR):
+    if encoding is not None and parse_encoding(encoding) != (name, major):
         raise SchemaError(name, f"payload does not match encoding {encoding!r}", "encoding")
     if expected is not None and cls is not expected:
         raise SchemaError(name, f"expected {expected.SCHEMA}", "wrong_type")
+    if upgrade is not None:
+        body = upgrade(body)
     return _checker(cls)(body, name)
 
 

@@ -32,7 +32,8 @@ class Frame:
     """One registered RGB-D image from a camera, recording or the renderer."""
 
     SCHEMA: ClassVar[str] = "Frame"
-    MAJOR: ClassVar[int] = 1
+    MAJOR: ClassVar[int] = 2
+    """2 added ``gravity``; Frame/1 payloads still decode (``codec.UPGRADES``)."""
 
     seq: int = doc("frame sequence number, strictly increasing per stream", minimum=0)
     stamp_ns: int = doc("capture time, epoch nanoseconds", minimum=0)
@@ -47,6 +48,12 @@ class Frame:
     fy: float = doc("focal length y, pixels", exclusiveMinimum=0)
     cx: float = doc("principal point x, pixels")
     cy: float = doc("principal point y, pixels")
+    gravity: list[float] | None = doc(
+        "unit vector of gravity (down) in the camera frame (x right, y down, z forward), "
+        "null when the source does not know it",
+        minItems=3,
+        maxItems=3,
+    )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
