@@ -1,24 +1,13 @@
-"""The layering rules, checked: the core never needs the bus or MCAP; ``procmem --help`` stays light."""
+"""The layering rules, checked (docs/layers.md): the core knows no wire format, bus, files or MCAP;
+the wire format needs neither numpy nor zenoh; ``procmem --help`` stays light."""
 
 from __future__ import annotations
 
+import pkgutil
 import subprocess
 import sys
 
-CORE = (
-    "depth",
-    "plane",
-    "skin",
-    "segment",
-    "descriptors",
-    "classifiers",
-    "actions",
-    "recognizer",
-    "voting",
-    "fusion_art",
-    "emart",
-    "sim",
-)
+import procmem.core
 
 
 def loaded_after(code: str, modules: tuple[str, ...]) -> list[str]:
@@ -28,9 +17,33 @@ def loaded_after(code: str, modules: tuple[str, ...]) -> list[str]:
     return [m for m in out.strip().split(",") if m]
 
 
-def test_core_imports_neither_zenoh_nor_mcap() -> None:
-    code = "\n".join(f"import procmem.core.{name}" for name in CORE)
-    assert loaded_after(code, ("zenoh", "mcap", "argparse", "sqlite3")) == []
+def core_modules() -> list[str]:
+    return [m.name for m in pkgutil.walk_packages(procmem.core.__path__, "procmem.core.")]
+
+
+def test_the_core_imports_no_wire_format_bus_files_or_recordings() -> None:
+    code = "\n".join(f"import {name}" for name in core_modules())
+    outside = (
+        "procmem.wire",
+        "procmem.adapters",
+        "procmem.bus",
+        "procmem.settings",
+        "procmem.persistence",
+        "procmem.recording",
+        "procmem.services",
+        "zenoh",
+        "mcap",
+        "msgpack",
+        "sqlite3",
+        "argparse",
+    )
+    assert len(core_modules()) > 20
+    assert loaded_after(code, outside) == []
+
+
+def test_the_wire_format_needs_neither_numpy_nor_zenoh() -> None:
+    code = "import procmem.wire.messages, procmem.wire.codec, procmem.wire.schema, procmem.wire.keys"
+    assert loaded_after(code, ("numpy", "zenoh", "cv2", "procmem.core.segment")) == []
 
 
 def test_building_the_cli_imports_no_heavy_library() -> None:

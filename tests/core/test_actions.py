@@ -10,29 +10,26 @@ from procmem.core.actions import (
     metric_size,
     select_target,
 )
-from procmem.wire import messages
+from procmem.core.hypotheses import Hypotheses, Hypothesis
 
-PATCH = bytes(1024)
+PATCH = np.zeros((32, 32), np.uint8)
 PLANE = [0.0, -1.0, 0.0, 0.5]  # table 0.5 m below the camera; "up" is -y
 
 
 def hyp(box, centroid, height=0.05, angle=0.0):
-    return messages.Hypothesis(
+    return Hypothesis(
         box=box, area=box[2] * box[3], centroid=centroid, height=height, angle=angle, patch=PATCH
     )
 
 
 def frame(seq, hand_centroid, objects=(), stamp_ns=None):
     hand = hyp([100, 100, 20, 20], list(hand_centroid)) if hand_centroid is not None else None
-    return messages.Hypotheses(
+    return Hypotheses(
         seq=seq,
         stamp_ns=seq * 100_000_000 if stamp_ns is None else stamp_ns,
         frame_id="cam",
         width=320,
-        height=240,
-        status="ok",
         plane=PLANE,
-        inlier_fraction=0.8,
         objects=list(objects),
         hand=hand,
     )
@@ -105,7 +102,7 @@ def test_a_held_object_stays_the_target_when_another_comes_nearer():
 
 def test_a_big_object_counts_as_held_and_keeps_its_label_while_it_merges():
     tracker = ActionTracker()
-    pot = messages.Hypothesis(
+    pot = Hypothesis(
         box=[100, 100, 60, 60], area=3600, centroid=[0.12, 0.3, 1.0], height=0.15, angle=0.0, patch=PATCH
     )
     assert metric_size(pot, 320) > 0.2  # 60 px at 1 m: 21 cm, so held 12 cm from its centroid

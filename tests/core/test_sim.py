@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
+from procmem.adapters.sim import sim_controls, sim_frame
 from procmem.core.sim import SCENARIOS, SimConfig, Simulation
 from procmem.core.sim.objects import CATALOG, SKIN_TONES
 from procmem.core.tasks import TASKS
@@ -27,7 +28,7 @@ def executions(sim: Simulation) -> list[tuple[str | None, str]]:
 def test_task_performs_exactly_the_papers_executions(task: str) -> None:
     sim = Simulation(SimConfig(task, seed=5, fps=10))
     assert executions(sim) == list(TASKS[task])
-    before, after = sim.controls()
+    before, after = sim_controls(sim)
     assert [(c.command, c.task, c.frame_seq) for c in before] == [("start", task, -1)]
     assert [(c.command, c.frame_seq) for c in after] == [("end", len(sim) - 1)]
     steps = sim.script.steps
@@ -40,23 +41,23 @@ def test_task_performs_exactly_the_papers_executions(task: str) -> None:
 def test_cue_renders_the_first_k_executions_after_a_reset() -> None:
     sim = Simulation(SimConfig("toast-bread", seed=9, fps=10, executions=2))
     assert executions(sim) == list(TASKS["toast-bread"][:2])
-    before, after = sim.controls()
+    before, after = sim_controls(sim)
     assert [(c.command, c.frame_seq) for c in before] == [("reset", -1)] and after == []
 
 
 def test_a_cue_of_every_execution_is_still_a_cue_not_a_demonstration() -> None:
     whole = SimConfig("sort-toys", seed=9, fps=10, executions=len(TASKS["sort-toys"]))
-    assert [c.command for c in sum(Simulation(whole).controls(), [])] == ["start", "end"]
+    assert [c.command for c in sum(sim_controls(Simulation(whole)), [])] == ["start", "end"]
     cue = Simulation(SimConfig("sort-toys", seed=9, fps=10, executions=3, cue=True))
     assert executions(cue) == list(TASKS["sort-toys"])
-    assert [c.command for c in sum(cue.controls(), [])] == ["reset"]
+    assert [c.command for c in sum(sim_controls(cue), [])] == ["reset"]
 
 
 def test_random_scenario_has_every_action_and_no_marks() -> None:
     sim = Simulation(SimConfig("random", seed=2, fps=10, executions=30))
     acts = {a for _, a in executions(sim)}
     assert {"grasp", "move", "put_down"} <= acts and len(executions(sim)) >= 30
-    assert sim.controls() == ([], [])
+    assert sim_controls(sim) == ([], [])
 
 
 def test_same_arguments_same_pixels_other_seed_other_scene() -> None:
@@ -90,7 +91,7 @@ def test_ground_truth_masks_stand_above_the_table_in_the_depth(task: str) -> Non
     sim = Simulation(SimConfig(task, seed=1, fps=10, distractors=1))
     checked = 0
     for seq in range(0, len(sim), 7):
-        frame, truth = sim.frame(seq)
+        frame, truth = sim_frame(sim, seq)
         depth = np.frombuffer(frame.depth, "<u2").reshape(frame.height, frame.width)
         h = heights(sim, depth)
         covered = np.zeros(depth.shape, bool)
@@ -116,7 +117,7 @@ def test_ground_truth_follows_the_execution() -> None:
     sim = Simulation(SimConfig("pour-bottle", seed=2, fps=10))
     moving = []
     for seq, step in enumerate(sim.script.steps):
-        _, truth = sim.frame(seq)
+        _, truth = sim_frame(sim, seq)
         assert (truth.action, truth.object, truth.execution) == (step.action, step.object, step.execution)
         held = [o.label for o in truth.objects if o.held]
         if step.action in ("move", "tilt"):

@@ -34,11 +34,11 @@ def blank_frame(seq: int) -> messages.Frame:
 def tiny_model() -> PerceptionModel:
     """Objects: the scene's left (green) and right (red) boxes, from segmented shifted copies of
     the scene; actions: two classes told apart by the first kinematic feature (speed)."""
-    from procmem.adapters.hypotheses import segment_frame
+    from procmem.adapters.hypotheses import core_hypotheses, segment_frame
 
     feats, labels = [], []
     for shift in range(-6, 7, 2):
-        hyps = segment_frame(scene_frame(0, shift=shift))[0]
+        hyps = core_hypotheses(segment_frame(scene_frame(0, shift=shift))[0])
         feats.append(object_features(hyps.objects, hyps.width))
         labels += ["left" if h.box[0] < 130 else "right" for h in hyps.objects]
     objects = LinearOvR().fit(np.vstack(feats), np.array(labels))

@@ -325,6 +325,7 @@ def first_frames(source: Any, n: int) -> tuple[list[Any], capture.CaptureStats]:
 
 
 def test_the_renderer_is_a_live_source_with_its_demonstration_marks() -> None:
+    from procmem.adapters.sim import sim_frame
     from procmem.core.sim import SimConfig, Simulation
 
     out, stats = first_frames(SimSource("water-flower:1", fps=10.0), 3)
@@ -332,7 +333,7 @@ def test_the_renderer_is_a_live_source_with_its_demonstration_marks() -> None:
     assert (out[0].command, out[0].task, out[0].frame_seq) == ("start", "water-flower", -1)
     frames = out[1:]
     sim = Simulation(SimConfig(scenario="water-flower", seed=1, fps=10.0))
-    assert [f.color for f in frames] == [sim.frame(i)[0].color for i in range(3)]
+    assert [f.color for f in frames] == [sim_frame(sim, i)[0].color for i in range(3)]
     assert [f.seq for f in frames] == [0, 1, 2] and stats.late == 0
     assert (frames[0].width, frames[0].height, frames[0].frame_id) == (320, 240, "sim_camera")
 

@@ -1,10 +1,15 @@
-"""Frame -> core segmentation -> Hypotheses: the segmentation service's adapter (and training's)."""
+"""Frame -> core segmentation -> Hypotheses message, and a Hypotheses message -> core hypotheses.
+
+The first is the segmentation service's adapter (and training's), the second recognition's.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from procmem.adapters.frames import bgr_of, frame_arrays
+from procmem.core import hypotheses as core
+from procmem.core.descriptors import PATCH
 from procmem.core.plane import Intrinsics
 from procmem.core.regions import Region
 from procmem.core.segment import Segmentation, SegmentParams, segment
@@ -54,3 +59,25 @@ def segment_frame(
         hand=_hypothesis(seg.hand) if seg.hand is not None else None,
     )
     return msg, seg
+
+
+def _core_hypothesis(h: messages.Hypothesis) -> core.Hypothesis:
+    if len(h.patch) != PATCH * PATCH:
+        raise SchemaError(
+            "Hypotheses", f"patch of {len(h.patch)} bytes, expected {PATCH * PATCH}", "bad_patch"
+        )
+    patch = np.frombuffer(h.patch, np.uint8).reshape(PATCH, PATCH)
+    return core.Hypothesis(h.box, h.area, h.centroid, h.height, h.angle, patch)
+
+
+def core_hypotheses(msg: messages.Hypotheses) -> core.Hypotheses:
+    """The core view of a Hypotheses message (patches as read-only views of its bytes)."""
+    return core.Hypotheses(
+        seq=msg.seq,
+        stamp_ns=msg.stamp_ns,
+        frame_id=msg.frame_id,
+        width=msg.width,
+        plane=msg.plane,
+        objects=[_core_hypothesis(h) for h in msg.objects],
+        hand=_core_hypothesis(msg.hand) if msg.hand is not None else None,
+    )

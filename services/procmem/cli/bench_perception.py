@@ -43,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
     import cv2
     import numpy as np
 
+    from procmem.adapters.sim import sim_frame
     from procmem.core.sim import SimConfig, Simulation
     from procmem.persistence.models import DEFAULT_MODEL, load_model
     from procmem.services.recognition import RecognitionService
@@ -54,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     for size in args.size or ["320x240", "640x480"]:
         w, h = (int(v) for v in size.split("x"))
         sim = Simulation(SimConfig(args.scenario, args.seed, w, h, fps=15.0, distractors=2))
-        frames = [sim.frame(i)[0] for i in range(min(args.frames, len(sim)))]
+        frames = [sim_frame(sim, i)[0] for i in range(min(args.frames, len(sim)))]
         seg, rec = SegmentationService(), RecognitionService(model)
         times: dict[str, list[float]] = {"segmentation": [], "recognition": []}
         cpu: dict[str, list[float]] = {k: [] for k in times}

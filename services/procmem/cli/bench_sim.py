@@ -39,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
     import cv2
     import numpy as np
 
+    from procmem.adapters.sim import sim_frame
     from procmem.core.sim import SimConfig, Simulation
     from procmem.wire import codec
 
@@ -51,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         sim = Simulation(cfg)
         seqs = [i % len(sim) for i in range(args.frames)]
         for seq in seqs[:5]:
-            sim.frame(seq)
+            sim_frame(sim, seq)
         wall: dict[str, list[float]] = {"raster": [], "render": [], "full": []}
         cpu: dict[str, list[float]] = {k: [] for k in wall}
         for seq in seqs:
@@ -61,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
             sim.sensor.colour_bgr(r.rgb, seq)
             sim.sensor.depth_mm(r.z, r.cos, seq)
             marks.append((time.perf_counter(), time.process_time()))
-            frame, truth = sim.frame(seq)
+            frame, truth = sim_frame(sim, seq)
             codec.encode(frame)
             codec.encode(truth)
             marks.append((time.perf_counter(), time.process_time()))

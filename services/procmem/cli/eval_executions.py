@@ -183,8 +183,8 @@ def _evaluate(path: Path, args: argparse.Namespace, params: dict[str, int], buil
 
 def frame_accuracy(truth: list[Any], observed: list[Any]) -> float:
     """Share of frames whose observed (object, action) or idle is the truth's (before voting)."""
+    from procmem.adapters.observations import observed_label
     from procmem.errors import ProcmemError
-    from procmem.services.voting import observed_label
 
     def label(obs: Any) -> Any:
         try:

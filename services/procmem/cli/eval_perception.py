@@ -65,14 +65,14 @@ class Tally:
         for i, j in matched.items():
             self.object_confusion[
                 self._index(self.objects, truth.objects[j].label),
-                self._index(self.objects, obs.objects[i].label),
+                self._index(self.objects, obs.labels[i]),
             ] += 1
         self.action_confusion[
             self._index(self.actions, truth.action), self._index(self.actions, obs.action)
         ] += 1
         if truth.object is not None and truth.action != "idle" and obs.action != "idle":
             self.target_frames += 1
-            self.target_correct += obs.target is not None and obs.objects[obs.target].label == truth.object
+            self.target_correct += obs.target is not None and obs.labels[obs.target] == truth.object
 
     @staticmethod
     def _index(names: list[str], name: str) -> int:

@@ -109,12 +109,13 @@ def run(args: argparse.Namespace) -> int:
 def write_simulation(cfg: Any, out: Path, namespace: str = "default") -> int:
     """Render ``cfg`` into ``out`` (written to a temporary name and renamed, so a failure leaves
     nothing behind); returns the number of frames."""
+    from procmem.adapters.sim import sim_controls, sim_frames
     from procmem.core.sim import Simulation
     from procmem.recording.writer import RecordingWriter
     from procmem.wire import keys
 
     sim = Simulation(cfg)
-    before, after = sim.controls()
+    before, after = sim_controls(sim)
     frame_key, truth_key = keys.FRAME.key(namespace), keys.TRUTH.key(namespace)
     control_key = keys.DEMO_CONTROL.key(namespace)
     tmp = out.with_name(f".{out.name}.partial")
@@ -122,7 +123,7 @@ def write_simulation(cfg: Any, out: Path, namespace: str = "default") -> int:
         with RecordingWriter(tmp, chunk_size=CHUNK_BYTES) as writer:
             for mark in before:
                 writer.write_message(control_key, mark, log_time_ns=mark.stamp_ns)
-            for frame, truth in sim.frames():
+            for frame, truth in sim_frames(sim):
                 writer.write_message(frame_key, frame, log_time_ns=frame.stamp_ns)
                 writer.write_message(truth_key, truth, log_time_ns=truth.stamp_ns)
             for mark in after:

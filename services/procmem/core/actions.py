@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from procmem.wire import messages
+from procmem.core.hypotheses import Hypotheses, Hypothesis
 
 FEATURE_VERSION = 3
 """Bumped whenever the action or object feature layout or the model's arrays change; models
@@ -72,7 +72,7 @@ def box_overlap(a: list[int], b: list[int]) -> float:
 
 
 def select_target(
-    hand: messages.Hypothesis, objects: list[messages.Hypothesis], velocity: np.ndarray | None = None
+    hand: Hypothesis, objects: list[Hypothesis], velocity: np.ndarray | None = None
 ) -> int | None:
     """The object the hand holds, touches or reaches for: the nearest one (3-D centroids) to where
     the hand will be in ``LOOKAHEAD`` seconds at its current ``velocity`` (m/s, camera frame)."""
@@ -84,9 +84,7 @@ def select_target(
     return int(np.argmin([float(np.linalg.norm(at - np.asarray(o.centroid))) for o in objects]))
 
 
-def holds(
-    hand: messages.Hypothesis, obj: messages.Hypothesis, width: int, carried: bool, speed: float
-) -> bool:
+def holds(hand: Hypothesis, obj: Hypothesis, width: int, carried: bool, speed: float) -> bool:
     """Whether the hand holds (or touches) ``obj``: its centroid within ``HOLD_DISTANCE`` plus a
     quarter of its size of the hand's, or, for a ``carried`` object while the hand moves slower
     than ``RELEASE_SPEED`` (m/s), ``RELEASE_DISTANCE`` beyond that."""
@@ -121,7 +119,7 @@ def _angle_change(a: float, b: float) -> float:
     return min(d, 180.0 - d)
 
 
-def metric_size(h: messages.Hypothesis, image_width: int) -> float:
+def metric_size(h: Hypothesis, image_width: int) -> float:
     """sqrt(pixel area) at the region's depth in metres, with the sim camera's focal length."""
     z = max(h.centroid[2], 0.05)
     return float(np.sqrt(max(h.area, 1)) * z * (320.0 / max(image_width, 1)) / QVGA_FOCAL)
@@ -146,7 +144,7 @@ class ActionTracker:
         self._lost_seq = -1
         self._path = self._lost_path = 0.0
 
-    def velocity(self, hyps: messages.Hypotheses) -> np.ndarray | None:
+    def velocity(self, hyps: Hypotheses) -> np.ndarray | None:
         """The hand's velocity over the window up to ``hyps`` (m/s), None without history."""
         hand = hyps.hand
         if hand is None or not self._past or hyps.seq <= self._last_seq:
@@ -156,7 +154,7 @@ class ActionTracker:
         span = span if span > 0 else DEFAULT_DT * min(WINDOW, len(self._past))
         return (np.asarray(hand.centroid, np.float64) - first.hand) / span
 
-    def choose_target(self, hyps: messages.Hypotheses) -> int | None:
+    def choose_target(self, hyps: Hypotheses) -> int | None:
         """The acted-on object: the one held in the previous frame if one is where the hand
         carried it, else ``select_target`` with the hand's velocity. Held (decided in
         ``features``): within ``HOLD_DISTANCE`` plus a quarter of its size of the hand, or, once
@@ -229,7 +227,7 @@ class ActionTracker:
             self._track = s.copy()
         return int(np.argmax(self._track))
 
-    def features(self, hyps: messages.Hypotheses, target: int | None) -> np.ndarray | None:
+    def features(self, hyps: Hypotheses, target: int | None) -> np.ndarray | None:
         """EXTRA floats for the hand in ``hyps`` (None without a hand); advances the history."""
         if hyps.seq <= self._last_seq:
             self.reset()

@@ -1,4 +1,4 @@
-"""Hypotheses -> Observation: object labels, the hand's action and the acted-on object.
+"""Hypotheses -> Recognition: object labels, the hand's action and the acted-on object.
 
 Objects: SIFT at the patch centre plus the hypothesis's height, size and aspect (as radial-basis
 bumps), one-vs-rest linear SVMs over the object classes. Action: the hand's kinematics from
@@ -17,7 +17,8 @@ import numpy as np
 from procmem.core.actions import EXTRA, FEATURE_VERSION, ActionTracker, metric_size
 from procmem.core.classifiers import Forest, LinearOvR
 from procmem.core.descriptors import DIM, PATCH, sift_at_centre
-from procmem.wire import messages
+from procmem.core.hypotheses import Hypotheses, Hypothesis
+from procmem.core.tasks import IDLE
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,7 +74,7 @@ def rbf(values: np.ndarray, centres: np.ndarray) -> np.ndarray:
     return np.exp(-0.5 * ((np.asarray(values, np.float64)[:, None] - centres[None, :]) / width) ** 2)
 
 
-def geometry(objects: list[messages.Hypothesis], image_width: int) -> np.ndarray:
+def geometry(objects: list[Hypothesis], image_width: int) -> np.ndarray:
     """Height above the table, metric size and aspect ratio of each hypothesis, as bumps.
 
     The paper classifies SIFT alone; these measurably separate objects that look alike in a
@@ -89,7 +90,7 @@ def geometry(objects: list[messages.Hypothesis], image_width: int) -> np.ndarray
     )
 
 
-def object_features(objects: list[messages.Hypothesis], image_width: int) -> np.ndarray:
+def object_features(objects: list[Hypothesis], image_width: int) -> np.ndarray:
     """(n, OBJECT_DIM): each hypothesis's SIFT and its geometry."""
     return np.hstack([sift_at_centre(patches(objects)), geometry(objects, image_width)])
 
@@ -99,8 +100,9 @@ def action_dim(n_object_classes: int) -> int:
     return EXTRA + n_object_classes
 
 
-def patches(hyps: list[messages.Hypothesis]) -> np.ndarray:
-    return np.frombuffer(b"".join(h.patch for h in hyps), np.uint8).reshape(-1, PATCH, PATCH)
+def patches(hyps: list[Hypothesis]) -> np.ndarray:
+    """(n, PATCH, PATCH) uint8: the hypotheses' grey patches."""
+    return np.stack([h.patch for h in hyps]) if hyps else np.zeros((0, PATCH, PATCH), np.uint8)
 
 
 IDLE_MARGIN = 0.05
@@ -123,9 +125,7 @@ class FrameFeatures:
     action: np.ndarray | None
 
 
-def frame_features(
-    model_objects: LinearOvR, tracker: ActionTracker, hyps: messages.Hypotheses
-) -> FrameFeatures:
+def frame_features(model_objects: LinearOvR, tracker: ActionTracker, hyps: Hypotheses) -> FrameFeatures:
     """Object descriptors and labels, the target, and the action feature (None without a hand)."""
     hand = hyps.hand
     obj_desc = object_features(hyps.objects, hyps.width)
@@ -147,25 +147,35 @@ def frame_features(
     return FrameFeatures(obj_desc, scores, labels, target, k, action)
 
 
+@dataclass(frozen=True, slots=True)
+class Recognition:
+    """One frame recognised: each hypothesis's class and SVM score, the hand's action, its target."""
+
+    labels: list[str]
+    scores: list[float]
+    action: str
+    """One of the ACTIONS, or IDLE."""
+    action_score: float
+    target: int | None
+    """Index in ``labels`` of the object acted on; None when idle."""
+
+
 class Recognizer:
-    """Stateful per stream; ``observe`` turns each Hypotheses into an Observation."""
+    """Stateful per stream (``frame_id``); ``observe`` recognises each frame's hypotheses."""
 
     def __init__(self, model: PerceptionModel) -> None:
         self.model = model
         self._trackers: dict[str, ActionTracker] = {}
         self._object_index = {str(c): i for i, c in enumerate(model.objects.classes_)}
-        self._idle_bonus = IDLE_MARGIN * (model.actions.classes_ == messages.IDLE)
+        self._idle_bonus = IDLE_MARGIN * (model.actions.classes_ == IDLE)
 
-    def observe(self, hyps: messages.Hypotheses) -> messages.Observation:
+    def observe(self, hyps: Hypotheses) -> Recognition:
         tracker = self._trackers.setdefault(hyps.frame_id, ActionTracker())
         f = frame_features(self.model.objects, tracker, hyps)
-        objects = [
-            messages.ObjectLabel(
-                label=label, score=float(f.object_scores[i][self._object_index[label]]), box=list(h.box)
-            )
-            for i, (label, h) in enumerate(zip(f.object_labels, hyps.objects, strict=True))
+        scores = [
+            float(f.object_scores[i][self._object_index[label]]) for i, label in enumerate(f.object_labels)
         ]
-        action, score, target = messages.IDLE, 0.0, None
+        action, score, target = IDLE, 0.0, None
         if f.action is not None:
             values = self.model.actions.decision_function(f.action[None, :])[0]
             if self.model.action_prior is not None and f.target_class is not None:
@@ -173,13 +183,5 @@ class Recognizer:
             values = values + self._idle_bonus
             k = int(np.argmax(values))
             action, score = str(self.model.actions.classes_[k]), float(values[k])
-            target = f.target if action != messages.IDLE else None
-        return messages.Observation(
-            seq=hyps.seq,
-            stamp_ns=hyps.stamp_ns,
-            frame_id=hyps.frame_id,
-            objects=objects,
-            action=action,
-            action_score=score,
-            target=target,
-        )
+            target = f.target if action != IDLE else None
+        return Recognition(f.object_labels, scores, action, score, target)

@@ -11,32 +11,33 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
 from procmem.core.descriptors import PATCH
+from procmem.core.hypotheses import Hypothesis
 from procmem.core.plane import Intrinsics, rays
 from procmem.core.skin import SQUARE3, even_window
-
-if TYPE_CHECKING:
-    from procmem.core.segment import SegmentParams
 
 Window = tuple[slice, slice]
 """Rows and columns of an image window."""
 
 
 @dataclass(frozen=True, slots=True)
-class Region:
-    """A hypothesis in array form; ``mask`` is its boolean mask inside ``box``."""
+class RegionParams:
+    """What splitting the above-table mask into regions needs (metres; areas at 320x240)."""
 
-    box: list[int]
-    area: int
-    centroid: list[float]
-    height: float
-    angle: float
-    patch: np.ndarray
+    min_area: int = 60
+    floating: float = 0.04
+    step: float = 0.012
+    plate: float = 0.03
+
+
+@dataclass(frozen=True, slots=True)
+class Region(Hypothesis):
+    """A hypothesis with its boolean ``mask`` inside ``box`` (for overlays and evaluation)."""
+
     mask: np.ndarray
 
 
@@ -183,7 +184,7 @@ def _nested_groups(
 
 
 def _split_plates(
-    labels: np.ndarray, stats: np.ndarray, ks: list[int], h: np.ndarray, params: SegmentParams, min_area: int
+    labels: np.ndarray, stats: np.ndarray, ks: list[int], h: np.ndarray, params: RegionParams, min_area: int
 ) -> tuple[np.ndarray, dict[int, float]]:
     """Give what lies on a plate (bread on a dish) its own label; returns the stats, one row added
     per split (``labels`` is relabelled in place), and each new label's plate height.
@@ -240,7 +241,7 @@ def objects(
     h: np.ndarray,
     grey: np.ndarray,
     intr: Intrinsics,
-    params: SegmentParams,
+    params: RegionParams,
 ) -> list[Region]:
     """Object regions (largest first) of the above-table, uncut mask ``free`` of window ``near``
     (nothing is set outside it): opened, split into 4-connected components, arm pieces dropped

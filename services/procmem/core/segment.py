@@ -24,26 +24,23 @@ import numpy as np
 from procmem.core import regions
 from procmem.core.depth import depth_edges, fill_holes, height_steps
 from procmem.core.plane import Intrinsics, Plane, fit_plane, heights, sample_points
-from procmem.core.regions import Region, Window, pixel_scale
+from procmem.core.regions import Region, RegionParams, Window, pixel_scale
 from procmem.core.skin import Blob, SkinHistogram, even_window, largest_blob, skin_rule
 
 
 @dataclass(frozen=True, slots=True)
-class SegmentParams:
-    """Thresholds in metres and pixel areas at 320x240 (areas scale with the image area)."""
+class SegmentParams(RegionParams):
+    """Thresholds in metres and pixel areas at 320x240 (areas scale with the image area); the
+    region-splitting ones are ``RegionParams``'."""
 
     stride: int = 8
     plane_threshold: float = 0.01
     min_height: float = 0.008
     max_height: float = 0.6
-    min_area: int = 60
     hand_min_area: int = 150
     hand_margin: int = 2
     fill_radius: int = 2
-    floating: float = 0.04
     hand_length: float = 0.13
-    step: float = 0.012
-    plate: float = 0.03
 
 
 Status = Literal["ok", "no_plane", "no_depth", "size_mismatch"]

@@ -16,6 +16,8 @@ import argparse
 from typing import Any
 
 from procmem import bus
+from procmem.adapters.hypotheses import core_hypotheses
+from procmem.adapters.observations import observation
 from procmem.core.recognizer import PerceptionModel, Recognizer
 from procmem.services.service import Output, Service
 from procmem.wire import keys, messages
@@ -32,7 +34,7 @@ class RecognitionService(Service):
     def handle(self, key: str, msg: Any) -> list[Output]:
         if not isinstance(msg, messages.Hypotheses):
             return []
-        return [(keys.OBSERVATION, self.recognizer.observe(msg))]
+        return [(keys.OBSERVATION, observation(msg, self.recognizer.observe(core_hypotheses(msg))))]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, Protocol
 
+from procmem.adapters.sim import sim_controls, sim_frame
 from procmem.errors import ConfigError, ProcmemError
 from procmem.wire import codec, keys
 from procmem.wire.messages import DemoControl, Frame
@@ -118,10 +119,10 @@ class SimSource:
         self._sim = Simulation(SimConfig(scenario=scenario, seed=int(seed or 0), fps=rate))
 
     def _render(self, seq: int) -> Frame:
-        return self._sim.frame(seq)[0]
+        return sim_frame(self._sim, seq)[0]
 
     def items(self) -> Iterator[Item]:
-        before, after = self._sim.controls()
+        before, after = sim_controls(self._sim)
         for mark in before:
             yield Item("control", 0, _ready(mark))
         for seq in range(len(self._sim)):

@@ -21,25 +21,13 @@ import logging
 from collections.abc import Callable
 from typing import Any
 
-from procmem.core.voting import DEFAULT_MIN_FRAMES, DEFAULT_WINDOW, ExecutionVoter, Label, Segment
+from procmem.adapters.observations import observed_label
+from procmem.core.voting import DEFAULT_MIN_FRAMES, DEFAULT_WINDOW, ExecutionVoter, Segment
 from procmem.errors import ConfigError, SchemaError
 from procmem.services.service import Output, Service
 from procmem.wire import keys, messages
 
 log = logging.getLogger(__name__)
-
-
-def observed_label(obs: messages.Observation) -> Label:
-    """A frame's (object, action), or None (idle) when the hand does nothing or acts on nothing."""
-    if obs.action == messages.IDLE or obs.target is None:
-        return None
-    if not 0 <= obs.target < len(obs.objects):
-        raise SchemaError(
-            "Observation", f"target {obs.target} outside objects[{len(obs.objects)}]", "bad_target"
-        )
-    if obs.action not in messages.ACTIONS:
-        raise SchemaError("Observation", f"unknown action {obs.action!r}", "bad_action")
-    return (obs.objects[obs.target].label, obs.action)
 
 
 class VotingService(Service):

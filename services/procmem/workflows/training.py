@@ -15,9 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from procmem.adapters.hypotheses import segment_frame
+from procmem.adapters.hypotheses import core_hypotheses, segment_frame
 from procmem.core.actions import ActionTracker
 from procmem.core.classifiers import Forest, LinearOvR
+from procmem.core.hypotheses import Hypotheses
 from procmem.core.matching import match_boxes
 from procmem.core.recognizer import OBJECT_DIM, PerceptionModel, frame_features, object_features
 from procmem.core.segment import SegmentParams
@@ -30,13 +31,13 @@ ACTION_TREES = 100
 """Trees of the action forest: held-out action accuracy 0.798 (0.789 with 50 trees, 0.795 with
 300 at 3x the size and time); leaves of at least 3 frames (on the raw kinematics alone, 0.82 vs
 0.81 at 5 and 0.79 at 10)."""
-Segmented = list[tuple[messages.Hypotheses, messages.GroundTruth]]
+Segmented = list[tuple[Hypotheses, messages.GroundTruth]]
 
 
 def segment_recording(path: Path, params: SegmentParams | None = None) -> Segmented:
     """Every frame of a recording through segmentation, with its ground truth."""
     params = params or SegmentParams()
-    return [(segment_frame(f, params)[0], t) for f, t in labelled_frames(path)]
+    return [(core_hypotheses(segment_frame(f, params)[0]), t) for f, t in labelled_frames(path)]
 
 
 def object_samples(streams: Iterable[Segmented]) -> tuple[np.ndarray, np.ndarray]:

@@ -1,4 +1,4 @@
-"""One rendered recording: seeded scene, camera, demonstrator and sensor; frames with ground truth.
+"""One rendered recording: seeded scene, camera, demonstrator and sensor; images on demand.
 
 Everything random comes from ``np.random.default_rng([seed, scenario])`` (scene and script) and
 ``[seed, frame]`` (sensor flicker), so the same arguments give the same arrays in any process.
@@ -7,21 +7,17 @@ Everything random comes from ``np.random.default_rng([seed, scenario])`` (scene 
 from __future__ import annotations
 
 import zlib
-from collections.abc import Iterator
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
-from procmem.adapters.frames import make_frame
 from procmem.core.sim.arm import Arm
 from procmem.core.sim.camera import Camera
 from procmem.core.sim.objects import CATALOG, LEVER, LEVER_TRAVEL, SKIN_TONES
-from procmem.core.sim.render import ARM, Instance, Raster, Renderer
+from procmem.core.sim.render import Instance, Raster, Renderer
 from procmem.core.sim.scenario import SCENARIOS, perform_random, perform_task, random_scene, task_scene
 from procmem.core.sim.script import Script, Step
 from procmem.core.tasks import TASKS
-from procmem.wire.messages import DemoControl, Frame, GroundTruth, TruthObject
 
 EPOCH_NS = 1_767_225_600_000_000_000
 """Stamp of frame 0 (2026-01-01T00:00:00Z): stamps never depend on the wall clock."""
@@ -133,74 +129,6 @@ class Simulation:
         """(BGR uint8, depth uint16 mm, the ideal raster) of frame ``seq``."""
         r = self.raster(seq)
         return self.sensor.colour_bgr(r.rgb, seq), self.sensor.depth_mm(r.z, r.cos, seq), r
-
-    def frame(self, seq: int) -> tuple[Frame, GroundTruth]:
-        bgr, depth, r = self.images(seq)
-        cam, stamp = self.camera, self.stamp_ns(seq)
-        frame = make_frame(
-            seq=seq,
-            stamp_ns=stamp,
-            bgr=bgr,
-            depth=depth,
-            depth_scale=1000.0,
-            fx=cam.fx,
-            fy=cam.fy,
-            cx=cam.cx,
-            cy=cam.cy,
-            frame_id=FRAME_ID,
-        )
-        return frame, self.truth(seq, stamp, r)
-
-    def frames(self) -> Iterator[tuple[Frame, GroundTruth]]:
-        for seq in range(len(self)):
-            yield self.frame(seq)
-
-    def truth(self, seq: int, stamp_ns: int, r: Raster) -> GroundTruth:
-        step = self.script.steps[seq]
-        objects = []
-        for ident, name in enumerate(self.names, start=1):
-            vis = r.ids == ident
-            n = int(np.count_nonzero(vis))
-            if n == 0:
-                continue
-            x, y, w, h = cv2.boundingRect(vis.view(np.uint8))
-            whole = int(np.count_nonzero(r.ids_noarm == ident))
-            objects.append(
-                TruthObject(
-                    label=name,
-                    box=[x, y, w, h],
-                    mask=np.packbits(vis[y : y + h, x : x + w]).tobytes(),
-                    visible_fraction=min(1.0, n / max(whole, 1)),
-                    held=step.held == name,
-                )
-            )
-        arm = r.ids == ARM
-        hand_box = list(cv2.boundingRect(arm.view(np.uint8))) if arm.any() else None
-        return GroundTruth(
-            seq=seq,
-            stamp_ns=stamp_ns,
-            objects=objects,
-            hand_box=hand_box,
-            object=step.object,
-            action=step.action,
-            execution=step.execution,
-        )
-
-    def controls(self) -> tuple[list[DemoControl], list[DemoControl]]:
-        """(marks before the first frame, marks after the last): start/end for a full demonstration,
-        reset for a cue (fewer executions than the task, or ``cue``), none for ``random``."""
-        if self.task is None:
-            return [], []
-        first = self.stamp_ns(0) - 1
-        last_seq = len(self) - 1
-        partial = self.cfg.executions is not None and self.cfg.executions < len(TASKS[self.task])
-        if self.cfg.cue or partial:
-            return [DemoControl(seq=0, stamp_ns=first, command="reset", task=self.task, frame_seq=-1)], []
-        start = DemoControl(seq=0, stamp_ns=first, command="start", task=self.task, frame_seq=-1)
-        end = DemoControl(
-            seq=1, stamp_ns=self.stamp_ns(last_seq) + 1, command="end", task=self.task, frame_seq=last_seq
-        )
-        return [start], [end]
 
 
 def _part_rot(tilt_y_deg: float) -> np.ndarray:
