@@ -9,6 +9,7 @@
 #   podman build --secret id=pip-cert,src="$(pip config get global.cert)" ...
 ARG BASE=python:3.11-slim
 FROM ${BASE}
+LABEL org.opencontainers.image.title=procmem
 
 ENV PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \

@@ -48,16 +48,21 @@ LIVE_RING = 2
 """Frames a live-mode subscriber keeps: the newest wins."""
 LINGER_S = 0.2
 """How long a closing bus that published waits for its transmit queue to drain."""
+CONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}
+"""How a session retries its endpoints (at open, and after losing its router): soon after the router
+(re)starts, and at least once a second; a client gives up at open after ``connect_timeout_ms``."""
 
 
 def zenoh_config(cfg: BusConfig) -> zenoh.Config:
     """An explicit Zenoh config: only the paths procmem sets, on top of an optional file."""
     conf = zenoh.Config.from_file(cfg.config_file) if cfg.config_file else zenoh.Config()
     conf.insert_json5("mode", json.dumps(cfg.mode))
-    if cfg.mode != "router" and cfg.connect:
+    if cfg.connect:
         conf.insert_json5("connect/endpoints", json.dumps(list(cfg.connect)))
-        conf.insert_json5("connect/timeout_ms", json.dumps(cfg.connect_timeout_ms))
-        conf.insert_json5("connect/exit_on_failure", "true")
+        conf.insert_json5("connect/retry", json.dumps(CONNECT_RETRY))
+        if cfg.mode != "router":  # a router comes up without its peers and links to them when they do
+            conf.insert_json5("connect/timeout_ms", json.dumps(cfg.connect_timeout_ms))
+            conf.insert_json5("connect/exit_on_failure", "true")
     if cfg.listen or cfg.mode == "router":
         conf.insert_json5("listen/endpoints", json.dumps(list(cfg.listen or cfg.connect)))
         conf.insert_json5("listen/exit_on_failure", "true")

@@ -1,4 +1,8 @@
-"""The main job as a newcomer runs it: ``procmem demo``, twice, from the repository root."""
+"""The main job as a newcomer runs it: ``procmem demo``, twice, from the repository root.
+
+The second run uses a pipeline started beforehand (``procmem demo -e``, as against containers or
+other hosts) and must give the same bytes.
+"""
 
 from __future__ import annotations
 
@@ -7,14 +11,15 @@ import subprocess
 from pathlib import Path
 
 from tests.conftest import ROOT, free_port, procmem_cmd
+from tests.e2e.conftest import launched
 
 TASKS = ("water-flower", "pour-bottle", "sort-toys", "toast-bread")
 ROW = re.compile(r"^(?P<task>[a-z-]+) +(?P<k>\d)  (?P<values>( +\d\.\d{4})+)  (?P<recognised>\S+)$")
 
 
-def run_demo(out: Path) -> str:
+def run_demo(out: Path, *flags: str) -> str:
     proc = subprocess.run(
-        procmem_cmd("demo", "--port", str(free_port()), "--out", str(out)),
+        procmem_cmd("demo", "--out", str(out), *(flags or ("--port", str(free_port())))),
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -41,5 +46,8 @@ def test_demo_learns_the_four_tasks_recognises_cues_and_repeats_exactly(tmp_path
     assert correct == sum(m["task"] == m["recognised"] for m in table)
     assert "every process stopped" in first
     assert (tmp_path / "a" / "activations.png").stat().st_size > 10_000
-    second = run_demo(tmp_path / "b")
+    with launched(tmp_path / "pipeline") as pipeline:
+        second = run_demo(tmp_path / "b", "-e", pipeline.cfg.connect[0])
     assert [m.group(0) for m in rows(second)] == [m.group(0) for m in table]
+    assert (tmp_path / "b" / "result.json").read_bytes() == (tmp_path / "a" / "result.json").read_bytes()
+    assert "every process stopped" not in second  # it started none

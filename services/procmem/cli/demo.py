@@ -9,6 +9,7 @@ Examples::
 
     procmem demo
     procmem demo --port 7450 --out /tmp/procmem-demo
+    procmem demo -e tcp/127.0.0.1:7450          # a pipeline already running (containers, other hosts)
 """
 
 from __future__ import annotations
@@ -39,6 +40,14 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--port", type=int, default=7447, help="router port on 127.0.0.1 (default 7447)")
     p.add_argument("--window", type=int, default=8, help="lockstep window W (frames in flight)")
+    p.add_argument(
+        "-e",
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="use the pipeline whose router is at ENDPOINT (its memory should be empty) instead of starting one",
+    )
     p.set_defaults(func=run)
 
 
@@ -50,7 +59,12 @@ def run(args: argparse.Namespace) -> int:
 
     began = time.monotonic()
     opts = DemoOptions(
-        compose=args.compose, recordings=args.recordings, out=args.out, port=args.port, window=args.window
+        compose=args.compose,
+        recordings=args.recordings,
+        out=args.out,
+        port=args.port,
+        window=args.window,
+        connect=tuple(args.connect),
     )
 
     def progress(line: str) -> None:
@@ -64,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
     print(activation_table(acts, procedures, result.recognised()))
     chart = (opts.out / "activations.png").resolve()
     cv2.imwrite(str(chart), activation_chart(acts, procedures))
-    print(f"\nchart: {chart}")
+    (opts.out / "result.json").write_text(result.to_json())
+    print(f"\nchart: {chart}; everything learned and recognised: {opts.out / 'result.json'}")
     print("\nRecognised tasks and their recalled full sequences:")
     for (task, k), rec in sorted(result.recognitions.items()):
         steps = " -> ".join(f"{a} {o}" for o, a in rec.sequence)
@@ -72,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     total = len(result.cues)
     print(
         f"\n{len(result.learned)} procedures learned; {result.correct}/{total} cues recognised as their task "
-        f"({time.monotonic() - began:.1f} s; every process stopped)"
+        f"({time.monotonic() - began:.1f} s{'' if opts.connect else '; every process stopped'})"
     )
     missing = sorted({task for task, _ in result.cues} - set(result.learned))
     if missing:

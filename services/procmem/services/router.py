@@ -4,7 +4,8 @@ Examples::
 
     procmem run router                                  # tcp/127.0.0.1:7447
     procmem run router -l tcp/0.0.0.0:7447              # reachable from other hosts
-    procmem run router -c deploy/router-mtls.json5      # TLS, auth and ACL from a Zenoh config
+    procmem run router -l tcp/10.0.0.2:7447 -e tcp/10.0.0.1:7447   # and linked to another host's router
+    procmem run router -c certs/router.json5 -l tls/127.0.0.1:7447  # mTLS + ACL (procmem certs)
 """
 
 from __future__ import annotations
@@ -37,7 +38,9 @@ def main(argv: list[str] | None = None) -> int:
     bus.add_bus_args(parser)
     args = parser.parse_args(argv)
     cfg = bus.bus_config_from_args(args)
-    cfg = replace(cfg, mode="router", listen=cfg.listen or cfg.connect)
+    # With --listen, -e names other routers to link to (several hosts); without, where to listen.
+    peers = tuple(args.connect or ()) if cfg.listen else ()
+    cfg = replace(cfg, mode="router", listen=cfg.listen or cfg.connect, connect=peers)
     stop = bus.stop_on_signals()
     try:
         run(cfg, stop)

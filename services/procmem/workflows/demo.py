@@ -9,7 +9,9 @@ last execution: the activation of every procedure, as the paper's Figs 9-12 plot
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import json
 import logging
 import os
 import re
@@ -23,11 +25,12 @@ from procmem.bus import Bus, BusConfig, Inbox
 from procmem.errors import ConfigError
 from procmem.recording.replay import ReplayOptions, replay
 from procmem.wire import codec, keys
-from procmem.wire.messages import ProcedureLearned, TaskRecognition
+from procmem.wire.messages import MemoryStats, ProcedureLearned, TaskRecognition
 from procmem.workflows.report import Activations
 
 log = logging.getLogger(__name__)
 
+MEMORY_QUERY_S = 5.0
 CUE = re.compile(r"^(?P<task>.+)-cue(?P<k>\d+)\.mcap$")
 
 
@@ -41,6 +44,8 @@ class DemoOptions:
     port: int = 7447
     namespace: str = keys.DEFAULT_NAMESPACE
     window: int = 8
+    connect: tuple[str, ...] = ()
+    """A running pipeline to use (containers, several hosts); empty: launch compose.yaml's locally."""
 
 
 @dataclass
@@ -64,6 +69,17 @@ class DemoResult:
     @property
     def correct(self) -> int:
         return sum(rec.name == task for (task, _), rec in self.recognitions.items())
+
+    def to_json(self) -> str:
+        """Every learned procedure and recognition in full: the same recordings give the same text."""
+        data = {
+            "learned": {name: dataclasses.asdict(msg) for name, msg in sorted(self.learned.items())},
+            "recognitions": [
+                {"task": task, "k": k, **dataclasses.asdict(rec)}
+                for (task, k), rec in sorted(self.recognitions.items())
+            ],
+        }
+        return json.dumps(data, indent=1, sort_keys=True) + "\n"
 
 
 def find_recordings(folder: Path) -> tuple[list[Path], list[tuple[str, int, Path]]]:
@@ -102,14 +118,21 @@ def pipeline_env(
 
 
 def run_demo(opts: DemoOptions, progress: Callable[[str], None]) -> DemoResult:
-    """Launch, learn, recognise, stop. ``progress`` receives one line per step."""
+    """Launch (unless ``opts.connect`` names a running pipeline), learn, recognise, stop.
+
+    ``progress`` receives one line per step.
+    """
     from procmem.launcher import Launcher
 
     train, cues = find_recordings(opts.recordings)
     opts.out.mkdir(parents=True, exist_ok=True)
+    if opts.connect:
+        progress(f"using the pipeline at {', '.join(opts.connect)} (namespace {opts.namespace})")
+        return teach_and_recognise(
+            BusConfig(connect=opts.connect, namespace=opts.namespace), train, cues, opts.window, progress
+        )
     for stale in opts.out.glob("memory.sqlite3*"):
         stale.unlink()
-    result = DemoResult(cues=[(task, k) for task, k, _ in cues])
     progress(
         f"starting the router and the five services from {opts.compose} (logs: {opts.out / 'services.log'})"
     )
@@ -123,38 +146,63 @@ def run_demo(opts: DemoOptions, progress: Callable[[str], None]) -> DemoResult:
         ),
     ):
         cfg = BusConfig(connect=(f"tcp/127.0.0.1:{opts.port}",), namespace=opts.namespace)
-        with Bus(cfg, "demo") as bus:
-            inbox = Inbox()
-            bus.subscribe(
-                [keys.TASK_RECOGNIZED.key(opts.namespace), keys.PROCEDURE_LEARNED.key(opts.namespace)], inbox
+        return teach_and_recognise(cfg, train, cues, opts.window, progress)
+
+
+def teach_and_recognise(
+    cfg: BusConfig,
+    train: list[Path],
+    cues: list[tuple[str, int, Path]],
+    window: int,
+    progress: Callable[[str], None],
+) -> DemoResult:
+    """Replay the demonstrations, then the cues, in lockstep into the pipeline at ``cfg``."""
+    result = DemoResult(cues=[(task, k) for task, k, _ in cues])
+    with Bus(cfg, "demo") as bus:
+        inbox = Inbox()
+        bus.subscribe(
+            [keys.TASK_RECOGNIZED.key(cfg.namespace), keys.PROCEDURE_LEARNED.key(cfg.namespace)], inbox
+        )
+        known = _procedures_known(bus)
+        if known:
+            progress(f"note: the memory already holds {known} procedures; they take part in recognition")
+        replay_opts = ReplayOptions(rate=0.0, lockstep=True, window=window, keys=("frame", "demo/control"))
+        for i, path in enumerate(train, 1):
+            replay(bus, [path], replay_opts)
+            for msg in _collect(inbox, lambda m: isinstance(m, ProcedureLearned)):
+                if isinstance(msg, ProcedureLearned):
+                    result.learned[msg.name] = msg
+                    steps = " -> ".join(f"{a} {o}" for o, a in msg.sequence)
+                    progress(
+                        f"learn     [{i:2}/{len(train)}] {path.name:<22} {msg.name}: {steps} "
+                        f"({msg.demonstrations} demonstration{'s' if msg.demonstrations > 1 else ''})"
+                    )
+        for i, (task, k, path) in enumerate(cues, 1):
+            replay(bus, [path], replay_opts)
+            got = _collect(inbox, functools.partial(_cue_of_length, k=k))
+            recs = [m for m in got if isinstance(m, TaskRecognition)]
+            if not recs:
+                progress(f"recognise [{i:2}/{len(cues)}] {path.name:<22} no execution recognised")
+                continue
+            rec = result.recognitions[(task, k)] = recs[-1]
+            best = rec.candidates[0] if rec.candidates else None
+            score = f"T={best.activation:.4f} m={best.match:.3f}" if best else "no candidate"
+            progress(
+                f"recognise [{i:2}/{len(cues)}] {path.name:<22} cue of {len(rec.cue)} -> {rec.name} ({score})"
             )
-            replay_opts = ReplayOptions(
-                rate=0.0, lockstep=True, window=opts.window, keys=("frame", "demo/control")
-            )
-            for i, path in enumerate(train, 1):
-                replay(bus, [path], replay_opts)
-                for msg in _collect(inbox, lambda m: isinstance(m, ProcedureLearned)):
-                    if isinstance(msg, ProcedureLearned):
-                        result.learned[msg.name] = msg
-                        steps = " -> ".join(f"{a} {o}" for o, a in msg.sequence)
-                        progress(
-                            f"learn     [{i:2}/{len(train)}] {path.name:<22} {msg.name}: {steps} "
-                            f"({msg.demonstrations} demonstration{'s' if msg.demonstrations > 1 else ''})"
-                        )
-            for i, (task, k, path) in enumerate(cues, 1):
-                replay(bus, [path], replay_opts)
-                got = _collect(inbox, functools.partial(_cue_of_length, k=k))
-                recs = [m for m in got if isinstance(m, TaskRecognition)]
-                if not recs:
-                    progress(f"recognise [{i:2}/{len(cues)}] {path.name:<22} no execution recognised")
-                    continue
-                rec = result.recognitions[(task, k)] = recs[-1]
-                best = rec.candidates[0] if rec.candidates else None
-                score = f"T={best.activation:.4f} m={best.match:.3f}" if best else "no candidate"
-                progress(
-                    f"recognise [{i:2}/{len(cues)}] {path.name:<22} cue of {len(rec.cue)} -> {rec.name} ({score})"
-                )
     return result
+
+
+def _procedures_known(bus: Bus) -> int:
+    """How many procedures the memory holds before the demo (0 if it does not answer)."""
+    session = bus.session
+    assert session is not None
+    for reply in session.get(keys.memory_key(bus.cfg.namespace, "stats"), timeout=MEMORY_QUERY_S):
+        if reply.ok is not None:
+            stats = codec.decode(reply.ok.payload.to_bytes(), str(reply.ok.encoding))
+            if isinstance(stats, MemoryStats):
+                return stats.procedures
+    return 0
 
 
 def _cue_of_length(msg: Any, k: int) -> bool:
