@@ -20,6 +20,13 @@ a folder of PNG pairs (``X_rgb.png``+``X_depth.png``, ``X-color.png``+``X-depth.
 ``X_color.png``+``X_depth.png`` or ``X.png``+``X_depth.png``) with ``intrinsics.json``:
 ``{"fx": 525, "fy": 525, "cx": 319.5, "cy": 239.5, "depth_scale": 1000}``.
 
+``rosbag2`` reads a ROS 2 bag in MCAP storage (a file or a bag folder; needs ``procmem[ros2]``,
+no ROS install): colour ``sensor_msgs/msg/Image`` (rgb8, bgr8) or ``CompressedImage`` (jpeg,
+png), registered depth ``Image`` (16UC1 millimetres, 32FC1 metres), intrinsics from a
+``CameraInfo`` topic or ``--fx --fy --cx --cy``. Header stamps become frame stamps, colour and
+depth are paired by stamp within ``--max-difference`` seconds, and what is left out is reported,
+one line per kind. ``--task NAME`` makes it a demonstration of NAME; without it, a cue.
+
 A glob that matches nothing, colour and depth counts or sizes that disagree, an unreadable
 image: one line naming it, exit status 1, and no output file.
 
@@ -33,6 +40,8 @@ Examples::
     procmem import tum rgbd_dataset_freiburg2_desk -o desk.mcap
     procmem import tum rgbd_dataset_freiburg1_xyz --camera fr1 -o xyz.mcap
     procmem import pairs ../shared/data/pcl-kinect --intrinsics pcl.json -o pcl.mcap
+    procmem import rosbag2 realsense.mcap -o demo.mcap --color /camera/color/image_raw \\
+        --depth /camera/aligned_depth_to_color/image_raw --camera-info /camera/color/camera_info
     procmem replay desk.mcap
 """
 
@@ -94,7 +103,24 @@ def register(sub: Any) -> None:
         "--intrinsics", type=Path, help="JSON {fx, fy, cx, cy, depth_scale} (FOLDER/intrinsics.json)"
     )
     pairs.add_argument("--fps", type=float, default=30.0, help="frame rate the stamps are spaced at")
-    for q in (frames, tum, pairs):
+    bag = kinds.add_parser("rosbag2", help="a ROS 2 bag (MCAP storage): colour, aligned depth, camera info")
+    bag.add_argument("bag", type=Path, metavar="BAG", help="a .mcap bag file or a rosbag2 folder of them")
+    bag.add_argument("--color", required=True, metavar="TOPIC", help="colour Image or CompressedImage topic")
+    bag.add_argument(
+        "--depth", required=True, metavar="TOPIC", help="depth Image topic, registered to colour"
+    )
+    bag.add_argument("--camera-info", metavar="TOPIC", help="CameraInfo topic of the colour camera")
+    for name in INTRINSICS:
+        bag.add_argument(f"--{name}", type=float, help="intrinsics in pixels, instead of --camera-info")
+    bag.add_argument(
+        "--depth-scale",
+        type=float,
+        default=1000.0,
+        help="depth units per metre of the output (and of 16UC1 input)",
+    )
+    bag.add_argument("--max-difference", type=float, default=0.02, help="colour/depth pairing tolerance, s")
+    bag.add_argument("--task", metavar="NAME", help="the task demonstrated (default: a cue named after BAG)")
+    for q in (frames, tum, pairs, bag):
         q.add_argument("-o", "--out", type=Path, required=True, help="output .mcap file")
         q.add_argument("--namespace", default="default", help="key namespace inside the file")
         q.set_defaults(func=run)
@@ -125,6 +151,8 @@ def run(args: argparse.Namespace) -> int:
 
     namespace = keys.resolve_namespace(args.namespace)
     task, demonstration = None, False
+    if args.import_kind == "rosbag2":
+        return run_rosbag2(args, namespace)
     if args.import_kind == "frames":
         files = importers.frame_files(
             args.folder,
@@ -148,4 +176,45 @@ def run(args: argparse.Namespace) -> int:
     n = importers.write_frames(args.out, frames, namespace=namespace, task=task, demonstration=demonstration)
     kind = f"a demonstration of {task}" if demonstration else "a cue" if task is not None else "frames"
     print(f"{args.out}: {n} frames from {args.folder} ({kind})")
+    return 0
+
+
+def run_rosbag2(args: argparse.Namespace, namespace: str) -> int:
+    import itertools
+
+    from procmem.errors import RecordingError
+    from procmem.interop.rosbag2 import BagTopics, Report, read_bag
+    from procmem.recording import importers
+
+    given = [getattr(args, n) for n in INTRINSICS]
+    flags = [v for v in given if v is not None]
+    if (args.camera_info and flags) or (not args.camera_info and len(flags) != len(given)):
+        raise ConfigError("intrinsics", flags, "give --camera-info TOPIC, or all of --fx --fy --cx --cy")
+    report = Report()
+    frames = read_bag(
+        args.bag,
+        BagTopics(args.color, args.depth, args.camera_info),
+        report,
+        intrinsics=None if args.camera_info else (given[0], given[1], given[2], given[3]),
+        depth_scale=args.depth_scale,
+        max_difference_s=args.max_difference,
+    )
+    first = next(frames, None)
+    if first is None:
+        why = "; ".join(report.lines()) or "no messages on the colour or depth topic"
+        raise RecordingError(f"{args.bag}: no frames ({why})")
+    task = args.task or args.bag.resolve().stem
+    n = importers.write_frames(
+        args.out,
+        itertools.chain([first], frames),
+        namespace=namespace,
+        task=task,
+        demonstration=bool(args.task),
+    )
+    kind = f"a demonstration of {task}" if args.task else "a cue"
+    print(
+        f"{args.out}: {n} frames from {args.bag} ({kind}; {report.colour} colour, {report.depth} depth images)"
+    )
+    for line in report.lines():
+        print(f"  {line}")
     return 0

@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 
 from procmem.adapters.frames import make_frame
-from procmem.errors import ConfigError, RecordingError
+from procmem.errors import ConfigError
 from procmem.wire import keys
 from procmem.wire.messages import DemoCommand, DemoControl, Frame
 
@@ -488,30 +488,23 @@ def write_frames(
     The input is checked before any file exists (the first frame is read first), and the file is
     written under a temporary name and renamed, so bad input or a failure midway leaves nothing.
     """
-    from procmem.recording.writer import RecordingWriter
+    from procmem.recording.writer import finished_output
 
     frame_key, control_key = keys.FRAME.key(namespace), keys.DEMO_CONTROL.key(namespace)
     it = iter(frames)
     first = next(it, None)
     if first is None:
         raise ConfigError("frames", str(out), "the input holds no frames")
-    tmp = out.with_name(f".{out.name}.partial")
     n = 0
-    try:
-        with RecordingWriter(tmp) as writer:
-            if task is not None:
-                mark = opening_mark(task, demonstration, first)
-                writer.write_message(control_key, mark, log_time_ns=mark.stamp_ns)
-            last = first
-            for last in itertools.chain([first], it):
-                writer.write_message(frame_key, last, log_time_ns=last.stamp_ns)
-                n += 1
-            if task is not None and demonstration:
-                mark = closing_mark(task, last)
-                writer.write_message(control_key, mark, log_time_ns=mark.stamp_ns)
-        tmp.replace(out)
-    except OSError as exc:
-        raise RecordingError(f"cannot write {out}: {exc.strerror}") from None
-    finally:
-        tmp.unlink(missing_ok=True)
+    with finished_output(out) as writer:
+        if task is not None:
+            mark = opening_mark(task, demonstration, first)
+            writer.write_message(control_key, mark, log_time_ns=mark.stamp_ns)
+        last = first
+        for last in itertools.chain([first], it):
+            writer.write_message(frame_key, last, log_time_ns=last.stamp_ns)
+            n += 1
+        if task is not None and demonstration:
+            mark = closing_mark(task, last)
+            writer.write_message(control_key, mark, log_time_ns=mark.stamp_ns)
     return n

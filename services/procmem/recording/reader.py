@@ -24,8 +24,9 @@ from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, ChunkIndex, Footer, Header, Message, Schema, Statistics
 from mcap.stream_reader import breakup_chunk
 
-from procmem.errors import ConfigError, RecordingError
+from procmem.errors import ConfigError, ProcmemError, RecordingError
 from procmem.recording.summary import ChannelSummary, RecordingSummary
+from procmem.wire import codec
 
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEAD = struct.Struct("<BQ")
@@ -43,6 +44,8 @@ class RecordedMessage:
     log_time_ns: int
     publish_time_ns: int
     sequence: int
+    channel_id: int
+    """Its channel in ``Recording.channels`` (topic, metadata, schema id), for exact copies."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -219,8 +222,23 @@ class Recording:
     def key_of(self, channel: Channel) -> str:
         return channel.metadata.get("zenoh_key", channel.topic)
 
+    @staticmethod
+    def is_procmem(channel: Channel) -> bool:
+        """A channel of bus traffic (it names its Zenoh key); others are other tools' twins."""
+        return "zenoh_key" in channel.metadata
+
     def encoding_of(self, channel: Channel) -> str:
         return channel.metadata.get("zenoh_encoding", channel.message_encoding)
+
+    def decoded(self, msg: RecordedMessage, cls: type[Any] | None = None) -> Any:
+        """The message ``msg`` holds (of type ``cls`` if given); RecordingError naming it if invalid."""
+        try:
+            return codec.decode(msg.payload, msg.encoding, expected=cls)
+        except ProcmemError as exc:
+            what = cls.SCHEMA if cls is not None else "procmem message"
+            raise RecordingError(
+                f"{self.path}: the {msg.key} message logged at {msg.log_time_ns} ns is not a valid {what}: {exc}"
+            ) from None
 
     def _channel(self, record: Message, offset: int) -> Channel:
         channel = self.channels.get(record.channel_id)
@@ -236,7 +254,9 @@ class Recording:
     ) -> Iterator[RecordedMessage]:
         """Messages with ``start_ns <= log_time <= end_ns`` on keys matching ``keys``, by log time.
 
-        ``keys`` are Zenoh key expressions (``procmem/default/**``). Ties keep file order.
+        ``keys`` are Zenoh key expressions (``procmem/default/**``). Ties keep file order. Only
+        procmem's own channels are read: twins written for other tools (``is_procmem`` false) are
+        not bus traffic, so replay and the commands built on this never see them.
         """
         match = key_matcher(keys)
         lo = start_ns if start_ns is not None else 0
@@ -260,7 +280,7 @@ class Recording:
                     continue
                 channel = self._channel(record, offset)
                 key = self.key_of(channel)
-                if match(key):
+                if self.is_procmem(channel) and match(key):
                     msg = RecordedMessage(
                         key,
                         record.data,
@@ -268,6 +288,7 @@ class Recording:
                         record.log_time,
                         record.publish_time,
                         record.sequence,
+                        channel.id,
                     )
                     heapq.heappush(heap, (record.log_time, offset, i, msg))
 
@@ -275,7 +296,9 @@ class Recording:
         """Channel ids matching the key filter, when the channels are known before reading."""
         if not self.channels:
             return None
-        return frozenset(cid for cid, ch in self.channels.items() if match(self.key_of(ch)))
+        return frozenset(
+            cid for cid, ch in self.channels.items() if self.is_procmem(ch) and match(self.key_of(ch))
+        )
 
     @property
     def start_ns(self) -> int | None:

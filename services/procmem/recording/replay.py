@@ -14,13 +14,12 @@ import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from procmem.bus import Bus
-from procmem.errors import ConfigError, ProcmemError, RecordingError
+from procmem.errors import ConfigError, RecordingError
 from procmem.recording.lockstep import AckGate, Stopped, terminal_service
-from procmem.recording.reader import RecordedMessage, Recording, open_recording
-from procmem.wire import codec, keys
+from procmem.recording.reader import Recording, open_recording
+from procmem.wire import keys
 from procmem.wire.messages import DemoControl, Frame
 
 STALL_TIMEOUT_S = 60.0
@@ -185,10 +184,10 @@ def _play(
         if stop.is_set():
             return
         key = keymap(msg.key)
-        mark = _decoded(rec, msg, DemoControl) if gate is not None and key == control_key else None
+        mark = rec.decoded(msg, DemoControl) if gate is not None and key == control_key else None
         if gate is not None:
             if key == frame_key:
-                gate.before_frame(_decoded(rec, msg, Frame).seq, options.window)
+                gate.before_frame(rec.decoded(msg, Frame).seq, options.window)
         elif options.rate > 0:
             if t0 is None:
                 t0 = (time.monotonic(), msg.log_time_ns)
@@ -208,13 +207,3 @@ def _play(
         stats.per_key[key] = stats.per_key.get(key, 0) + 1
     if gate is not None:
         gate.drain()
-
-
-def _decoded(rec: Recording, msg: RecordedMessage, cls: type[Any]) -> Any:
-    """A frame or mark lockstep counts; one that does not decode would never be acknowledged."""
-    try:
-        return codec.decode(msg.payload, msg.encoding, expected=cls)
-    except ProcmemError as exc:
-        raise RecordingError(
-            f"{rec.path}: the {msg.key} message logged at {msg.log_time_ns} ns is not a valid {cls.SCHEMA}: {exc}"
-        ) from None
