@@ -69,9 +69,9 @@ def run(args: argparse.Namespace) -> int:
     if args.export_kind == "foxglove":
         from procmem.interop.foxglove_export import export_foxglove
 
-        fox = export_foxglove(args.input, args.out)
-        print(f"{args.out}: {fox.copied} messages copied, {sum(fox.twins.values())} Foxglove twins")
-        for topic, n in sorted(fox.twins.items()):
+        twins = export_foxglove(args.input, args.out)
+        print(f"{args.out}: the recording and {sum(twins.values())} Foxglove twins")
+        for topic, n in sorted(twins.items()):
             print(f"  {topic}: {n}")
         return 0
     from procmem.interop.ros2_export import export_ros2

@@ -1,7 +1,8 @@
 """``procmem record -o FILE.mcap``: record bus traffic to MCAP (like ``ros2 bag record``).
 
 One channel per Zenoh key with the exact msgpack bytes, the JSON Schema embedded, zstd chunks,
-an index and a summary. Ctrl-C (SIGINT) or SIGTERM finishes the file; a recorder killed outright
+an index and a summary. ``--foxglove`` also writes the Foxglove twins of what it records, as
+``procmem export foxglove`` would (docs/foxglove.md). Ctrl-C (SIGINT) or SIGTERM finishes the file; a recorder killed outright
 leaves a file readable up to its last flush (every 0.5 s).
 
 Examples::
@@ -10,6 +11,7 @@ Examples::
     procmem record -o frames.mcap --keys frame --keys 'demo/**' --duration 10
     procmem record -o lab.mcap --namespace lab -e tcp/10.0.0.5:7447
     procmem record -o acks.mcap --keys 'procmem/*/ack/**'    # absolute expressions work too
+    procmem record -o session.mcap --foxglove           # with Foxglove twins (procmem[foxglove])
 """
 
 from __future__ import annotations
@@ -36,6 +38,9 @@ def register(sub: Any) -> None:
         "(repeatable; default: everything except ack/**)",
     )
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    p.add_argument(
+        "--foxglove", action="store_true", help="also write Foxglove twin channels (needs procmem[foxglove])"
+    )
     add_bus_args(p)
     p.set_defaults(func=run)
 
@@ -47,9 +52,14 @@ def run(args: argparse.Namespace) -> int:
 
     if args.duration is not None and args.duration <= 0:
         raise ConfigError("--duration", args.duration, "must be > 0")
+    also = None
+    if args.foxglove:
+        from procmem.interop.foxglove_export import TwinWriter
+
+        also = TwinWriter()
     stop = stop_on_signals()
     with Bus(bus_config_from_args(args), "record") as bus:
-        stats = record(bus, args.output, stop, key_exprs=args.keys, duration_s=args.duration)
+        stats = record(bus, args.output, stop, key_exprs=args.keys, duration_s=args.duration, also=also)
     mb = sum(stats.bytes.values()) / 1e6
     print(
         f"recorded {stats.messages} messages ({mb:.2f} MB) on {len(stats.counts)} keys in {stats.seconds:.1f} s"
@@ -58,5 +68,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {key}: {stats.counts[key]} messages, {stats.bytes[key] / 1e6:.2f} MB")
     for key in sorted(stats.skipped):
         print(f"  skipped {key}: {stats.skipped[key]} samples (not a procmem message, or an ack)")
+    if also is not None:
+        print(f"  Foxglove twins: {sum(also.written.values())} on {len(also.written)} topics")
+    for key in sorted(stats.no_twins):
+        print(f"  no twins for {stats.no_twins[key]} messages on {key} (they do not decode)")
     print(f"wrote {args.output}")
     return 0

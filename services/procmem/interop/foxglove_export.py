@@ -9,43 +9,51 @@ Twins already in the source (an exported file exported again) are dropped and ma
 from __future__ import annotations
 
 import collections
-from dataclasses import dataclass, field
 from pathlib import Path
 
-from procmem.interop.twins import Twin, Twins
+from procmem.errors import SchemaError
+from procmem.interop.twins import Twins
 from procmem.recording.reader import open_recording
 from procmem.recording.writer import RecordingWriter, finished_output
-from procmem.wire import keys
+from procmem.wire import codec, keys
 
 
-@dataclass
-class ExportStats:
-    """Messages copied and twins written, per topic."""
+class TwinWriter:
+    """Writes the twins of each procmem message it is given: for ``export`` and ``record --foxglove``.
 
-    copied: int = 0
-    twins: collections.Counter[str] = field(default_factory=collections.Counter)
+    Only messages of the topics that have twins are decoded; a payload that does not decode
+    raises the codec's SchemaError (the caller decides: export stops, the recorder counts it).
+    """
+
+    def __init__(self) -> None:
+        self.twins = Twins()
+        self.written: collections.Counter[str] = collections.Counter()
+
+    def __call__(
+        self, writer: RecordingWriter, key: str, payload: bytes, encoding: str, log_time_ns: int
+    ) -> None:
+        topic = keys.topic_for_key(key)
+        if topic is None or not self.twins.wants(topic):
+            return
+        msg = codec.decode(payload, encoding, expected=topic.message)
+        for twin in self.twins.of(key, msg, log_time_ns):
+            ch = twin.channel
+            channel_id = writer.channel(
+                ch.topic,
+                message_encoding=ch.message_encoding,
+                schema_name=ch.schema_name,
+                schema_encoding=ch.schema_encoding,
+                schema_data=ch.schema_data,
+            )
+            writer.add(
+                channel_id, twin.payload, log_time_ns=twin.log_time_ns, publish_time_ns=twin.log_time_ns
+            )
+            self.written[ch.topic] += 1
 
 
-def write_twins(writer: RecordingWriter, twins: list[Twin], stats: ExportStats | None = None) -> None:
-    """Append twins, registering their channels on first use."""
-    for twin in twins:
-        ch = twin.channel
-        channel_id = writer.channel(
-            ch.topic,
-            message_encoding=ch.message_encoding,
-            schema_name=ch.schema_name,
-            schema_encoding=ch.schema_encoding,
-            schema_data=ch.schema_data,
-        )
-        writer.add(channel_id, twin.payload, log_time_ns=twin.log_time_ns, publish_time_ns=twin.log_time_ns)
-        if stats is not None:
-            stats.twins[ch.topic] += 1
-
-
-def export_foxglove(src: str | Path, out: str | Path) -> ExportStats:
-    """Write ``src`` with its Foxglove twins to ``out``; returns what it wrote."""
-    stats = ExportStats()
-    twins = Twins()
+def export_foxglove(src: str | Path, out: str | Path) -> collections.Counter[str]:
+    """Write ``src`` with its Foxglove twins to ``out``; returns the twins written per topic."""
+    twin = TwinWriter()
     with open_recording(src) as rec, finished_output(out) as writer:
         for m in rec.messages():
             channel = rec.channels[m.channel_id]
@@ -65,8 +73,8 @@ def export_foxglove(src: str | Path, out: str | Path) -> ExportStats:
                 publish_time_ns=m.publish_time_ns,
                 sequence=m.sequence,
             )
-            stats.copied += 1
-            topic = keys.topic_for_key(m.key)
-            if topic is not None and twins.wants(topic):
-                write_twins(writer, twins.of(m.key, rec.decoded(m, topic.message), m.log_time_ns), stats)
-    return stats
+            try:
+                twin(writer, m.key, m.payload, m.encoding, m.log_time_ns)
+            except SchemaError:
+                rec.decoded(m)  # raises the one-line RecordingError naming the message
+    return twin.written

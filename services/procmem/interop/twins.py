@@ -131,6 +131,13 @@ class Twins:
             out.append(Twin(self._json_channel(prefix, topic), ros2.json_text(msg).encode(), at))
         return out
 
+    def channels(self, namespace: str) -> list[TwinChannel]:
+        """Every twin channel of a namespace (a live server advertises them before any data)."""
+        prefix = twin_prefix(namespace)
+        return [self._protobuf_channel(prefix, name) for name in self._protobuf] + [
+            self._json_channel(prefix, topic) for topic in JSON_TOPICS
+        ]
+
     def _protobuf_channel(self, prefix: str, name: str) -> TwinChannel:
         if (prefix, name) not in self._channels:
             s = self._protobuf[name].get_schema()

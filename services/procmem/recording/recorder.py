@@ -13,6 +13,7 @@ import logging
 import queue
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,6 +26,9 @@ log = logging.getLogger(__name__)
 
 FLUSH_EVERY_S = 0.5
 
+Also = Callable[[RecordingWriter, str, bytes, str, int], None]
+"""Writes more channels for a recorded sample (key, payload, encoding, log time): Foxglove twins."""
+
 
 @dataclass
 class RecordStats:
@@ -35,6 +39,8 @@ class RecordStats:
     counts: collections.Counter[str] = field(default_factory=collections.Counter)
     bytes: collections.Counter[str] = field(default_factory=collections.Counter)
     skipped: collections.Counter[str] = field(default_factory=collections.Counter)
+    no_twins: collections.Counter[str] = field(default_factory=collections.Counter)
+    """Recorded messages the ``also`` writer rejected (they do not decode), per key."""
 
     @property
     def messages(self) -> int:
@@ -76,11 +82,13 @@ def record(
     key_exprs: list[str] | None = None,
     duration_s: float | None = None,
     flush_every_s: float = FLUSH_EVERY_S,
+    also: Also | None = None,
 ) -> RecordStats:
     """Record until ``stop`` is set or ``duration_s`` has passed; the file is always finished.
 
     Without ``key_exprs`` everything under ``procmem/<ns>/`` is recorded except the lockstep
-    acks (``ack/**``: protocol traffic, which a replay must not republish).
+    acks (``ack/**``: protocol traffic, which a replay must not republish). ``also`` is called
+    after each recorded sample (``record --foxglove`` writes its twins with it).
     """
     import zenoh
 
@@ -115,14 +123,16 @@ def record(
                 except queue.Empty:
                     item = None
                 if item is not None:
-                    last_ns = _write(writer, stats, sequences, item, last_ns, ack_prefix, key_exprs)
+                    last_ns = _write(writer, stats, sequences, item, last_ns, ack_prefix, key_exprs, also)
                 if time.monotonic() - last_flush >= flush_every_s:
                     writer.flush()
                     last_flush = time.monotonic()
         finally:
             subscriber.undeclare()
             while not samples.empty():  # what arrived before the undeclare is kept
-                last_ns = _write(writer, stats, sequences, samples.get(), last_ns, ack_prefix, key_exprs)
+                last_ns = _write(
+                    writer, stats, sequences, samples.get(), last_ns, ack_prefix, key_exprs, also
+                )
             stats.seconds = time.monotonic() - began
     return stats
 
@@ -135,6 +145,7 @@ def _write(
     last_ns: int,
     ack_prefix: str,
     explicit: list[str] | None,
+    also: Also | None,
 ) -> int:
     key, payload, encoding, received_ns = item
     if not is_procmem(encoding) or (not explicit and key.startswith(ack_prefix)):
@@ -147,4 +158,11 @@ def _write(
     sequences[key] += 1
     stats.counts[key] += 1
     stats.bytes[key] += len(payload)
+    if also is not None:
+        try:
+            also(writer, key, payload, encoding, log_ns)
+        except SchemaError as exc:
+            stats.no_twins[key] += 1
+            if stats.no_twins[key] == 1:
+                log.warning("%s: recorded, but no twins (%s); counting further ones", key, exc)
     return log_ns

@@ -1,0 +1,26 @@
+"""``procmem view``'s bad input: a port in use or out of range is one line and exit code 1."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+
+from tests.conftest import procmem_cmd
+
+
+def test_a_port_in_use_is_one_line() -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        r = subprocess.run(
+            procmem_cmd("view", "--port", str(port)), capture_output=True, text=True, timeout=60
+        )
+    assert r.returncode == 1 and r.stdout == ""
+    assert r.stderr.startswith(f"procmem: error: cannot serve Foxglove on 127.0.0.1:{port}: ")
+    assert "Address already in use" in r.stderr and len(r.stderr.splitlines()) == 1
+
+
+def test_a_port_out_of_range_is_one_line() -> None:
+    r = subprocess.run(procmem_cmd("view", "--port", "70000"), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and r.stderr == "procmem: error: invalid --port 70000: must be 0-65535\n"
