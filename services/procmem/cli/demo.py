@@ -5,6 +5,11 @@ Starts the router and the five services from compose.yaml as local processes (no
 activation of every procedure against the number of cue executions (the paper's Figs 9-12) as a
 table and a PNG chart, with each recognised task's recalled sequence. Stops everything it started.
 
+It runs from any directory and from an installed wheel: without ``--compose`` it takes
+./compose.yaml or the copy installed with procmem; without ``--recordings``, ./recordings, the
+checkout's, or (a wheel) it renders the 24 recordings into ``--out``/recordings once with the
+renderer (the same bytes as the bundled files, about 10 s of CPU) and reuses them afterwards.
+
 Examples::
 
     procmem demo
@@ -31,10 +36,13 @@ def register(sub: Any) -> None:
         "--compose",
         "-f",
         type=Path,
-        default=Path("compose.yaml"),
-        help="compose file (default ./compose.yaml)",
+        help="compose file (default ./compose.yaml, else the one installed with procmem)",
     )
-    p.add_argument("--recordings", type=Path, default=Path("recordings"), help="folder with train/ and cue/")
+    p.add_argument(
+        "--recordings",
+        type=Path,
+        help="folder with train/ and cue/ (default ./recordings, the checkout's, or rendered into --out)",
+    )
     p.add_argument(
         "--out", type=Path, default=Path("procmem-demo"), help="where the chart, memory and logs go"
     )

@@ -38,8 +38,10 @@ CUE = re.compile(r"^(?P<task>.+)-cue(?P<k>\d+)\.mcap$")
 class DemoOptions:
     """Where the demo's inputs are and where its outputs go."""
 
-    compose: Path = Path("compose.yaml")
-    recordings: Path = Path("recordings")
+    compose: Path | None = None
+    """None: ./compose.yaml, or the one installed with the package (``bundle.compose_file``)."""
+    recordings: Path | None = None
+    """None: ./recordings, the checkout's, or rendered into ``out`` (``bundle.recordings_folder``)."""
     out: Path = Path("procmem-demo")
     port: int = 7447
     namespace: str = keys.DEFAULT_NAMESPACE
@@ -94,7 +96,7 @@ def find_recordings(folder: Path) -> tuple[list[Path], list[tuple[str, int, Path
         raise ConfigError(
             "--recordings",
             str(folder),
-            "needs train/*.mcap and cue/<task>-cue<k>.mcap (run from the procmem checkout)",
+            "needs train/*.mcap and cue/<task>-cue<k>.mcap (leave --recordings out to use or render the bundled ones)",
         )
     return train, cues
 
@@ -123,9 +125,11 @@ def run_demo(opts: DemoOptions, progress: Callable[[str], None]) -> DemoResult:
     ``progress`` receives one line per step.
     """
     from procmem.launcher import Launcher
+    from procmem.workflows.bundle import compose_file, recordings_folder
 
-    train, cues = find_recordings(opts.recordings)
     opts.out.mkdir(parents=True, exist_ok=True)
+    train, cues = find_recordings(recordings_folder(opts.recordings, opts.out, progress))
+    compose = compose_file(opts.compose)
     if opts.connect:
         progress(f"using the pipeline at {', '.join(opts.connect)} (namespace {opts.namespace})")
         return teach_and_recognise(
@@ -133,13 +137,11 @@ def run_demo(opts: DemoOptions, progress: Callable[[str], None]) -> DemoResult:
         )
     for stale in opts.out.glob("memory.sqlite3*"):
         stale.unlink()
-    progress(
-        f"starting the router and the five services from {opts.compose} (logs: {opts.out / 'services.log'})"
-    )
+    progress(f"starting the router and the five services from {compose} (logs: {opts.out / 'services.log'})")
     with (
         open(opts.out / "services.log", "w") as service_log,
         Launcher(
-            opts.compose,
+            compose,
             env=pipeline_env(opts.port, opts.out / "memory.sqlite3", namespace=opts.namespace),
             output=service_log,
             timeout_s=120,
