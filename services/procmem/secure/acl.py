@@ -64,7 +64,6 @@ def service_grants(name: str, namespace: str = ANY_NAMESPACE) -> Grants:
         "subscribe": tuple(_key(namespace, s) for s in cls.inputs),
         "serve": (ack, *((_key(namespace, cls.queryable),) if cls.queryable else ())),
         "token": (alive,),
-        "watch": (alive,),
     }
 
 
