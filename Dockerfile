@@ -28,12 +28,11 @@ RUN --mount=type=secret,id=pip-cert \
 print(*t['project']['dependencies'], *t['build-system']['requires'], sep='\n')" > /tmp/requirements.txt \
     && pip install -r /tmp/requirements.txt && rm /tmp/requirements.txt
 
-COPY README.md ./
+COPY README.md compose.yaml ./
 COPY services ./services
 COPY schemas ./schemas
 RUN pip install --no-deps --no-build-isolation . && rm -rf build
 COPY recordings ./recordings
-COPY compose.yaml ./
 
 EXPOSE 7447
 CMD ["procmem", "run", "router", "--listen", "tcp/0.0.0.0:7447"]
