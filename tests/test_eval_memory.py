@@ -110,5 +110,5 @@ def test_errors_are_one_line(tmp_path: Path) -> None:
             text=True,
             timeout=60,
         )
-        assert done.returncode == 1
+        assert done.returncode == 2
         assert done.stderr.startswith("procmem: error:") and len(done.stderr.strip().splitlines()) == 1

@@ -122,7 +122,7 @@ def test_bad_tum_folder_is_one_line_and_leaves_no_file(tmp_path: Path, how: str)
     out = tmp_path / "out" / "x.mcap"
     out.parent.mkdir()
     r = run("tum", str(folder), "-o", str(out))
-    assert r.returncode == 1 and r.stderr.count("\n") == 1 and r.stderr.startswith("procmem: error:"), (
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and r.stderr.startswith("procmem: error:"), (
         r.stderr
     )
     assert list(out.parent.iterdir()) == []
@@ -138,7 +138,7 @@ def test_bad_pairs_input_and_unwritable_output(tmp_path: Path) -> None:
         ("pairs", str(tmp_path / "nowhere"), "-o", str(tmp_path / "a.mcap")),
     ):
         r = run(*args)
-        assert r.returncode == 1 and r.stderr.count("\n") == 1 and r.stderr.startswith("procmem: error:"), (
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and r.stderr.startswith("procmem: error:"), (
             r.stderr
         )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pcl"]
@@ -278,7 +278,7 @@ def test_bad_frames_input_is_one_line_and_leaves_no_file(
     out = tmp_path / "out" / "x.mcap"
     out.parent.mkdir()
     r = run("frames", str(folder), *HRT1_FLAGS, "--fps", "10", *extra, "-o", str(out))
-    assert r.returncode == 1 and r.stderr.count("\n") == 1 and r.stderr.startswith("procmem: error:"), (
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and r.stderr.startswith("procmem: error:"), (
         r.stderr
     )
     assert says in r.stderr, r.stderr
@@ -299,7 +299,7 @@ def test_integer_depth_needs_its_scale(tmp_path: Path) -> None:
         "-o",
         str(tmp_path / "x.mcap"),
     )
-    assert r.returncode == 1 and "give --depth-scale" in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    assert r.returncode == 2 and "give --depth-scale" in r.stderr and r.stderr.count("\n") == 1, r.stderr
     r = run(
         "frames",
         str(HRT1),
@@ -312,5 +312,5 @@ def test_integer_depth_needs_its_scale(tmp_path: Path) -> None:
         "-o",
         str(tmp_path / "x.mcap"),
     )
-    assert r.returncode == 1 and "give --fx --fy --cx --cy or --camera" in r.stderr, r.stderr
+    assert r.returncode == 2 and "give --fx --fy --cx --cy or --camera" in r.stderr, r.stderr
     assert list(tmp_path.iterdir()) == []

@@ -4,9 +4,12 @@ the wire format needs neither numpy nor zenoh; ``procmem --help`` stays light.""
 from __future__ import annotations
 
 import pkgutil
+import re
 import subprocess
 import sys
+from pathlib import Path
 
+import procmem
 import procmem.core
 
 
@@ -49,3 +52,21 @@ def test_the_wire_format_needs_neither_numpy_nor_zenoh() -> None:
 def test_building_the_cli_imports_no_heavy_library() -> None:
     code = "from procmem.cli import build_parser\nbuild_parser()"
     assert loaded_after(code, ("zenoh", "cv2", "sklearn", "numpy", "mcap")) == []
+
+
+def test_only_settings_reads_the_environment() -> None:
+    """``procmem.settings`` maps the environment to settings; ``runtime`` only sets thread counts."""
+    package = Path(procmem.__file__).parent
+    readers = sorted(
+        str(p.relative_to(package))
+        for p in package.rglob("*.py")
+        if re.search(r"os\.environ|os\.getenv|getenv\(", p.read_text())
+    )
+    assert readers == ["runtime.py", "settings.py"]
+
+
+def test_services_do_not_import_the_shell() -> None:
+    """A service module is a Service: the shell (bus, launcher) runs it, never the reverse."""
+    package = Path(procmem.__file__).parent / "services"
+    for path in package.glob("*.py"):
+        assert not re.search(r"^\s*(from|import) procmem\.(bus|launcher)\b", path.read_text(), re.M), path

@@ -67,7 +67,7 @@ def test_perception_commands_fail_in_one_line(tmp_path: Path) -> None:
         ("eval", "plane", "--frames", str(tmp_path)),
     ):
         done = procmem(*args)
-        assert done.returncode == 1, args
+        assert done.returncode == 2, args
         assert done.stderr.count("\n") == 1 and done.stderr.startswith("procmem: error: "), done.stderr
 
 
@@ -104,7 +104,7 @@ def test_eval_plane_recovers_the_known_table_and_writes_overlays(tmp_path: Path)
     overlay = cv2.imread(row["overlay"])
     assert overlay is not None and overlay.shape == bgr.shape
     done = procmem("eval", "plane", "--frames", str(frames), "--out", str(out))
-    assert done.returncode == 1 and "--fx" in done.stderr
+    assert done.returncode == 2 and "--fx" in done.stderr
 
 
 def test_bench_perception_prints_both_stages(tmp_path: Path) -> None:

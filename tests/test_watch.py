@@ -118,7 +118,7 @@ def test_a_bad_key_expression_is_one_line(router: Router) -> None:
     proc = subprocess.run(
         procmem_cmd("watch", "a//b", "-e", router.endpoint), capture_output=True, text=True, timeout=20
     )
-    assert proc.returncode == 1
+    assert proc.returncode == 2
     assert (
         proc.stderr.strip()
         .splitlines()[-1]

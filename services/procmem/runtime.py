@@ -1,15 +1,33 @@
-"""Keep freed heap memory mapped, so a process does not fault its frame buffers in afresh each frame.
+"""Process set-up every procmem program shares: one numerics thread each, and a heap kept mapped.
 
-glibc shrinks a heap as soon as its top chunk is free. In a procmem process Zenoh's receive thread
-allocates every payload and the main thread frees it, and each 320x240 frame then faulted its
-buffers and temporaries back in: about 1000 page faults per frame in segmentation, +30 % of its
-CPU time (the same code in a single-threaded loop had none). A top pad of ``PAD_BYTES`` keeps that
-memory; resident memory only grows by what the process really used at its peak.
+Several processes share two cores, so each uses one BLAS/OpenMP thread and one OpenCV thread.
+
+The heap is kept mapped: glibc shrinks a heap as soon as its top chunk is free, and in a procmem
+process Zenoh's receive thread allocates every payload while the main thread frees it, so each
+frame faulted its buffers back in (docs/bus.md has the measurement). A top pad of ``PAD_BYTES``
+keeps that memory; resident memory only grows by what the process really used at its peak.
 """
 
 from __future__ import annotations
 
 import ctypes
+import os
+
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def one_blas_thread() -> None:
+    """One BLAS/OpenMP thread unless the environment says otherwise; before numpy is imported."""
+    for var in BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(var, "1")
+
+
+def one_opencv_thread() -> None:
+    """OpenCV's own thread pool off (several services share the cores)."""
+    import cv2
+
+    cv2.setNumThreads(1)
+
 
 PAD_BYTES = 64 << 20
 MMAP_THRESHOLD_BYTES = 32 << 20

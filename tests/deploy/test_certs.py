@@ -72,7 +72,7 @@ def test_the_cli_says_what_it_made_and_fails_in_one_line(tmp_path: Path) -> None
     bad = subprocess.run(
         procmem_cmd("certs", str(tmp_path / "c"), "--app", "memory"), capture_output=True, text=True
     )
-    assert bad.returncode == 1
+    assert bad.returncode == 2
     assert bad.stderr.count("\n") == 1
     assert bad.stderr.startswith("procmem: error: ")
 

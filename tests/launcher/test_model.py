@@ -58,6 +58,7 @@ def test_durations_and_restart_policies() -> None:
     assert not on_failure.wants(0, 0)
     assert Restart.parse("always").wants(0, 100)
     assert not Restart.parse(None).wants(1, 0)
+    assert not Restart.parse("always").wants(2, 0)  # bad input fails the same way again
     with pytest.raises(ConfigError):
         Restart.parse("sometimes")
 

@@ -52,11 +52,11 @@ def damaged(tmp_path: Path, kind: str) -> Path:
 
 @pytest.mark.parametrize("command", ["info", "replay"])
 @pytest.mark.parametrize("kind", ["truncated", "corrupt", "not-mcap", "missing"])
-def test_bad_files_give_one_line_and_exit_1(router: Router, tmp_path: Path, kind: str, command: str) -> None:
+def test_bad_files_give_one_line_and_exit_2(router: Router, tmp_path: Path, kind: str, command: str) -> None:
     path = damaged(tmp_path, kind)
     args = [command, str(path)] + (["--rate", "0", "-e", router.endpoint] if command == "replay" else [])
     done = procmem(*args)
-    assert done.returncode == 1, (done.stdout, done.stderr)
+    assert done.returncode == 2, (done.stdout, done.stderr)
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("procmem: error: "), done.stderr
     assert str(path) in lines[0]

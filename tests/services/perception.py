@@ -103,12 +103,12 @@ def run_over_bus(
 
 
 def assert_start_up_error(service: str, flag: str, missing: str) -> None:
-    """``procmem run SERVICE FLAG MISSING`` exits 1 with one error line, before any bus traffic."""
+    """``procmem run SERVICE FLAG MISSING`` exits 2 with one error line, before any bus traffic."""
     done = subprocess.run(
         procmem_cmd("run", service, flag, missing, "-e", "tcp/127.0.0.1:1"),
         capture_output=True,
         text=True,
         timeout=60,
     )
-    assert done.returncode == 1
+    assert done.returncode == 2
     assert done.stderr.strip().splitlines()[-1] == f"procmem: error: model file {missing} does not exist"

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from procmem.adapters.frames import frame_arrays, make_frame
-from procmem.bus import Bus, BusConfig, Inbox, wait_for
+from procmem.bus import Bus, BusConfig, Inbox, serve, wait_for
 from procmem.errors import ConfigError
 from procmem.recording.writer import RecordingWriter
 from procmem.services import capture
@@ -169,7 +169,9 @@ def test_a_source_slower_than_the_rate_is_dropped_and_counted(router: Router) ->
     with Bus(BusConfig(connect=(router.endpoint,), namespace="test"), "test") as listener:
         inbox = Inbox()
         listener.subscribe([keys.FRAME.key("test")], inbox)
-        stats = capture.run(cfg, source, threading.Event())
+        service = capture.CaptureService(source)
+        serve(service, cfg, threading.Event())
+        stats = service.stats
         frames = received(inbox).get("frame", [])
     assert stats.frames == source.produced
     assert stats.frames + stats.late == 40
@@ -262,7 +264,7 @@ def test_bad_sources_fail_in_one_line(spec: str, message: str) -> None:
     proc = subprocess.run(
         procmem_cmd("run", "capture", "--source", spec), capture_output=True, text=True, timeout=30
     )
-    assert proc.returncode == 1
+    assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("procmem: error: ") and message in lines[0], lines
 
@@ -275,11 +277,14 @@ def test_capture_defaults_to_live_qos_unless_told_otherwise(monkeypatch: pytest.
     parser = argparse.ArgumentParser()
     bus.add_bus_args(parser)
     monkeypatch.delenv("PROCMEM_QOS", raising=False)
-    assert capture.bus_config(parser.parse_args([])).qos == "live"
-    assert capture.bus_config(parser.parse_args(["--qos", "deterministic"])).qos == "deterministic"
+    assert capture.CaptureService.bus_config(parser.parse_args([])).qos == "live"
+    assert (
+        capture.CaptureService.bus_config(parser.parse_args(["--qos", "deterministic"])).qos
+        == "deterministic"
+    )
     monkeypatch.setenv("PROCMEM_QOS", "deterministic")
-    assert capture.bus_config(parser.parse_args([])).qos == "deterministic"
-    assert capture.bus_config(parser.parse_args(["--qos", "live"])).qos == "live"
+    assert capture.CaptureService.bus_config(parser.parse_args([])).qos == "deterministic"
+    assert capture.CaptureService.bus_config(parser.parse_args(["--qos", "live"])).qos == "live"
 
 
 def test_loop_replays_a_finite_source_as_one_endless_camera(tmp_path: Path) -> None:

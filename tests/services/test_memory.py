@@ -97,11 +97,11 @@ def test_same_name_demonstrations_are_consolidated_by_voting(service: MemoryServ
 
 def test_empty_and_never_ending_demonstrations(service: MemoryService) -> None:
     assert feed(service, demo("nothing", [])) == []
-    service.demo_limit = 3
+    service.session.demo_limit = 3
     long = demo("long", WATER * 3)
     out = feed(service, long)
     assert [(m.name, len(m.sequence)) for m in out] == [("long", 3)]  # cut at the limit, rest ignored
-    service.demo_limit = 64
+    service.session.demo_limit = 64
     abandoned = demo("abandoned", WATER)[:-1]
     out = feed(service, abandoned + cue(WATER[:1]))
     assert [type(m).__name__ for m in out] == ["TaskRecognition"]
@@ -157,7 +157,7 @@ def test_corrupt_database_is_a_one_line_start_up_error(tmp_path: Path) -> None:
         text=True,
         timeout=60,
     )
-    assert done.returncode == 1
+    assert done.returncode == 2
     assert done.stderr.strip().splitlines()[-1].startswith("procmem: error:")
     assert db.read_bytes() == b"garbage" * 200
 

@@ -37,7 +37,6 @@ def test_handle_labels_the_known_objects_and_keeps_per_stream_state():
     # replaying the stream from seq 0 resets the speed history: same outputs again
     again = [service.handle("hypotheses", h)[0][1] for h in hyps]
     assert again == obs
-    assert service.handle("frame", scene_frame(0)) == []
     assert keys.OBSERVATION in RecognitionService.outputs
 
 

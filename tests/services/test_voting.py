@@ -13,7 +13,7 @@ import pytest
 
 from procmem.bus import Bus, Inbox, wait_for
 from procmem.core.tasks import TASKS
-from procmem.errors import ConfigError, SchemaError
+from procmem.errors import ConfigError
 from procmem.services.voting import VotingService
 from procmem.wire import codec, keys, messages
 from tests.conftest import procmem_cmd
@@ -164,9 +164,6 @@ def test_acks_count_forwarded_marks_and_everything_emitted() -> None:
 
 def test_bad_input_is_dropped_or_rejected_and_bad_settings_are_config_errors() -> None:
     service = VotingService()
-    with pytest.raises(SchemaError):
-        service.handle("observation", control(0, "start", -1))
-    assert service.last_seq == -1
     # a frame with an impossible target is dropped from the vote but still counts as seen for the marks
     service.handle("demo/control", control(0, "start", -1))
     service.handle("demo/control", control(1, "end", 0))
@@ -313,5 +310,5 @@ def test_eval_executions_errors_are_one_line(tmp_path: Path) -> None:
         done = subprocess.run(
             procmem_cmd("eval", "executions", *args), capture_output=True, text=True, timeout=60
         )
-        assert done.returncode == 1
+        assert done.returncode == 2
         assert done.stderr.startswith("procmem: error:") and len(done.stderr.strip().splitlines()) == 1

@@ -8,31 +8,37 @@ found by name, so adding a command never edits this file; their top-level import
 
 from __future__ import annotations
 
-import os
+from procmem.runtime import one_blas_thread
 
-# Several processes share two cores: one BLAS thread each, set before numpy is first imported.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+one_blas_thread()  # before numpy is first imported anywhere
 
 import argparse  # noqa: E402
 import importlib  # noqa: E402
 import logging  # noqa: E402
+import os  # noqa: E402
 import pkgutil  # noqa: E402
 import sys  # noqa: E402
 
-from procmem import __version__  # noqa: E402
+from procmem import __version__, settings  # noqa: E402
+from procmem.cli._parser import USAGE_ERROR, Parser  # noqa: E402
 from procmem.errors import ProcmemError  # noqa: E402
 from procmem.runtime import keep_heap  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The full parser, with every subcommand module found in this package."""
-    parser = argparse.ArgumentParser(
-        prog="procmem", description="Robots that learn procedures by watching people (RGB-D, Zenoh, EM-ART)."
+    parser = Parser(
+        prog="procmem",
+        description="Robots that learn procedures by watching people (RGB-D, Zenoh, EM-ART).",
+        epilog="Exit status: 0 done; 1 a runtime failure (the bus, a process, a stall); 2 a usage or "
+        "input error (a flag, setting, config file, model, database or recording): running it "
+        "again unchanged fails the same way.",
     )
     parser.add_argument("--version", action="version", version=f"procmem {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
-    parser.add_argument("--log-level", default=os.environ.get("PROCMEM_LOG", "info"), help="logging level")
+    parser.add_argument(
+        "--log-level", default=settings.log_level(), help="logging level (default $PROCMEM_LOG or info)"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if info.name.startswith("_") or "_" in info.name and info.name.split("_")[0] in ("eval", "bench"):
@@ -52,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
+        return USAGE_ERROR
     keep_heap()
     try:
         code = int(args.func(args) or 0)
@@ -62,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         print(f"procmem: error: {exc}", file=sys.stderr)
-        return 1
+        return exc.exit_code
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # ``procmem eval ... | head``: the reader left, nothing more to say

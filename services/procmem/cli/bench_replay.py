@@ -36,18 +36,18 @@ def register(sub: Any) -> None:
 
 def serve_sink(endpoint: str, namespace: str) -> int:
     """The benchmark's pipeline: decode each frame, acknowledge it (run in its own process)."""
-    from procmem.bus import BusConfig, run_service
+    from procmem.bus import BusConfig, serve, stop_on_signals
     from procmem.services.service import Service
 
     class Sink(Service):
         name = "sink"
         inputs = ("frame",)
-        outputs = ()
 
         def handle(self, key: str, msg: Any) -> list[Any]:
             return []
 
-    return run_service(Sink, BusConfig(connect=(endpoint,), namespace=namespace))
+    serve(Sink(), BusConfig(connect=(endpoint,), namespace=namespace), stop_on_signals())
+    return 0
 
 
 def synthetic_recording(path: Any, width: int, height: int, frames: int) -> int:
@@ -87,12 +87,12 @@ def _throughput(bus: Any, path: Any, lockstep: bool, window: int, frames: int) -
 
     done = threading.Event()
 
-    def on_ack(sample: Any) -> None:
-        ack = codec.decode(sample.payload.to_bytes(), str(sample.encoding), expected=Ack)
+    def on_ack(key: str, payload: bytes, encoding: str) -> None:
+        ack = codec.decode(payload, encoding, expected=Ack)
         if ack.frame_seq == frames - 1:
             done.set()
 
-    sub = bus.session.declare_subscriber(keys.ack_key(bus.cfg.namespace, "sink"), on_ack)
+    sub = bus.listen(keys.ack_key(bus.cfg.namespace, "sink"), on_ack)
     options = ReplayOptions(rate=0, lockstep=lockstep, window=window, ack_from="sink" if lockstep else None)
     began = time.perf_counter()
     stats = replay(bus, [path], options)
@@ -124,13 +124,12 @@ def _latency(endpoint: str, width: int, height: int, n: int) -> dict[str, float]
     arrived, received = threading.Event(), [0]
     cfg = BusConfig(connect=(endpoint,), namespace="latency")
     with Bus(cfg, "pub") as pub, Bus(cfg, "sub") as sub:
-        assert sub.session is not None
 
-        def on_frame(sample: Any) -> None:
+        def on_frame(key: str, payload: bytes, encoding: str) -> None:
             received[0] = time.perf_counter_ns()
             arrived.set()
 
-        sub.session.declare_subscriber(pub.key("frame"), on_frame)
+        sub.listen(pub.key("frame"), on_frame)
         time.sleep(0.3)  # let the subscription reach the router before timing starts
         samples = []
         for i in range(n + 10):
@@ -151,17 +150,17 @@ def _latency(endpoint: str, width: int, height: int, n: int) -> dict[str, float]
 
 def run(args: argparse.Namespace) -> int:
     import json
-    import os
     import subprocess
     import sys
     import tempfile
     from pathlib import Path
 
+    from procmem import settings
     from procmem.bus import Bus, BusConfig, wait_for
     from procmem.settings import free_port
 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    env = {**os.environ, "PROCMEM_LOG": "warning"}
+    env = {**settings.environment(), "PROCMEM_LOG": "warning"}
     router = subprocess.Popen([sys.executable, "-m", "procmem", "run", "router", "-l", endpoint], env=env)
     sink = None
     results: dict[str, Any] = {"frames": args.frames, "sizes": {}}

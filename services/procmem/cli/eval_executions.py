@@ -108,14 +108,14 @@ def _pairs(segments: list[list[Any]]) -> str:
 
 def _perception(model_path: str | None) -> Any:
     """A factory of fresh (segmentation, recognition) services, the model loaded once."""
-    from procmem.errors import ProcmemError
+    from procmem.errors import InputError
 
     try:
         from procmem.persistence.models import DEFAULT_MODEL, load_model
         from procmem.services.recognition import RecognitionService
         from procmem.services.segmentation import SegmentationService
     except ImportError as exc:
-        raise ProcmemError(f"--source perception needs the perception services: {exc}") from None
+        raise InputError(f"--source perception needs the perception services: {exc}") from None
     model = load_model(model_path or DEFAULT_MODEL)
     return lambda: [SegmentationService(), RecognitionService(model)]
 

@@ -76,10 +76,10 @@ class Tally:
 
     @staticmethod
     def _index(names: list[str], name: str) -> int:
-        from procmem.errors import ProcmemError
+        from procmem.errors import InputError
 
         if name not in names:
-            raise ProcmemError(f"unknown class {name!r} (known: {', '.join(names)})")
+            raise InputError(f"unknown class {name!r} (known: {', '.join(names)})")
         return names.index(name)
 
     def report(self) -> dict[str, Any]:

@@ -51,7 +51,7 @@ def register(sub: Any) -> None:
 
 def find_pairs(path: Path) -> list[tuple[Path, Path]]:
     """(colour, depth) image pairs in a folder, or the pair of one colour image."""
-    from procmem.errors import ProcmemError
+    from procmem.errors import InputError
 
     candidates = sorted(path.iterdir()) if path.is_dir() else [path]
     pairs = []
@@ -66,7 +66,7 @@ def find_pairs(path: Path) -> list[tuple[Path, Path]]:
                     pairs.append((colour, depth))
                     break
     if not pairs:
-        raise ProcmemError(f"no colour/depth image pairs in {path}")
+        raise InputError(f"no colour/depth image pairs in {path}")
     return pairs
 
 
@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from procmem.core.segment import segment
-    from procmem.errors import ProcmemError
+    from procmem.errors import InputError
 
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -128,13 +128,13 @@ def run(args: argparse.Namespace) -> int:
     for frames in args.frames:
         path = Path(frames)
         if not path.exists():
-            raise ProcmemError(f"{path} does not exist")
+            raise InputError(f"{path} does not exist")
         intr = _intrinsics(args, path if path.is_dir() else path.parent)
         for colour, depth_path in find_pairs(path):
             bgr = cv2.imread(str(colour), cv2.IMREAD_COLOR)
             depth = cv2.imread(str(depth_path), cv2.IMREAD_UNCHANGED)
             if bgr is None or depth is None or depth.dtype != np.uint16 or depth.shape != bgr.shape[:2]:
-                raise ProcmemError(
+                raise InputError(
                     f"{colour} / {depth_path}: need a colour image and a same-size uint16 depth image"
                 )
             seg = segment(bgr, depth.astype(np.float32) / np.float32(args.depth_scale), intr)

@@ -40,20 +40,20 @@ def load_pixels(path: str) -> tuple[Any, Any]:
     """(bgr (N, 3) uint8, is_skin (N,) bool) from a UCI-format file."""
     import numpy as np
 
-    from procmem.errors import ProcmemError
+    from procmem.errors import InputError
 
     try:
         with open(path) as fh:
             rows = np.loadtxt((ln for ln in fh if ln[:1].isdigit()), dtype=np.int64, ndmin=2)
     except (OSError, ValueError) as exc:
-        raise ProcmemError(f"cannot read skin pixels from {path}: {exc}") from None
+        raise InputError(f"cannot read skin pixels from {path}: {exc}") from None
     if (
         rows.shape[1] != 4
         or not np.isin(rows[:, 3], (1, 2)).all()
         or rows[:, :3].min() < 0
         or rows[:, :3].max() > 255
     ):
-        raise ProcmemError(f"{path}: expected lines of B G R label (label 1 or 2, colours 0-255)")
+        raise InputError(f"{path}: expected lines of B G R label (label 1 or 2, colours 0-255)")
     return rows[:, :3].astype(np.uint8), rows[:, 3] == 1
 
 

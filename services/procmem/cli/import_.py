@@ -146,10 +146,10 @@ def camera_of(args: argparse.Namespace) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    from procmem import settings
     from procmem.recording import importers
-    from procmem.wire import keys
 
-    namespace = keys.resolve_namespace(args.namespace)
+    namespace = settings.namespace(args.namespace)
     task, demonstration = None, False
     if args.import_kind == "rosbag2":
         return run_rosbag2(args, namespace)

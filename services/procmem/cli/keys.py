@@ -65,9 +65,9 @@ def rows(namespace: str) -> list[tuple[str, str, str, str, str]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from procmem.wire import keys
+    from procmem import settings
 
-    namespace = keys.resolve_namespace(args.namespace)
+    namespace = settings.namespace(args.namespace)
     table = rows(namespace)
     if args.markdown:
         print("| key | message type | publisher | subscribers | QoS |")

@@ -1,19 +1,20 @@
-"""``procmem run <service> [flags]``: start one service process (what compose.yaml calls).
+"""``procmem run <process> [flags]``: start one process (what compose.yaml calls), every one the same way.
 
 Examples::
 
     procmem run router                      # the embedded Zenoh router on tcp/127.0.0.1:7447
     procmem run segmentation --namespace lab
     procmem run memory --db memory.sqlite3
+    procmem run capture --source sim:water-flower:1
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
+import sys
 from typing import Any
 
-PROCESSES = ("router", "capture", "segmentation", "recognition", "voting", "memory")
+from procmem.services import PROCESSES
 
 
 def register(sub: Any) -> None:
@@ -29,5 +30,17 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    module = importlib.import_module(f"procmem.services.{args.service}")
-    return int(module.main(args.service_args))
+    from procmem.bus import run_service
+    from procmem.cli._parser import Parser
+    from procmem.services import service_class
+    from procmem.settings import add_bus_args
+
+    cls = service_class(args.service)
+    parser = Parser(
+        prog=f"procmem run {args.service}",
+        description=sys.modules[cls.__module__].__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    cls.add_arguments(parser)
+    add_bus_args(parser)
+    return run_service(cls, parser.parse_args(args.service_args))

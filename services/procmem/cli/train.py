@@ -40,7 +40,7 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from procmem.errors import ProcmemError
+    from procmem.errors import InputError
     from procmem.persistence.models import save_model
     from procmem.recording.labelled import recording_paths
     from procmem.workflows.training import segment_recording, train
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         model, report = train(streams, object_c=args.object_c, action_trees=args.action_trees)
     except ValueError as exc:
-        raise ProcmemError(f"cannot train from {args.recordings}: {exc}") from None
+        raise InputError(f"cannot train from {args.recordings}: {exc}") from None
     save_model(model, args.out)
     if args.json:
         print(json.dumps({**dataclasses.asdict(report), "out": args.out}, indent=2))

@@ -2,22 +2,23 @@
 
 Example (what the demo does in-process)::
 
+    from procmem import settings
     from procmem.launcher import Launcher
 
-    with Launcher("compose.yaml", services=["memory"], env={**os.environ, "PROCMEM_PORT": "7450"}) as up:
+    with Launcher("compose.yaml", services=["memory"], env={**settings.environment(), "PROCMEM_PORT": "7450"}) as up:
         print(up.status()["memory"].pid)   # router, voting, ... memory are healthy here
     # every process is stopped here, in reverse start order
 """
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import IO
 
+from procmem import settings
 from procmem.launcher.health import AliveWatcher, check, port_open, tokens_on_bus
 from procmem.launcher.model import LaunchError, Project, load_project
 from procmem.launcher.process import Output, ProcessStatus, ServiceProcess
@@ -29,7 +30,7 @@ POLL_S = 0.05
 class Launcher:
     """Start ``services`` (and their dependencies) from ``compose_path``; a context manager.
 
-    ``env`` replaces ``os.environ`` for interpolation and as the base of every process's
+    ``env`` replaces this process's environment for interpolation and as the base of every process's
     environment. ``timeout_s`` bounds each wait for a dependency condition and for health.
     ``output`` receives the prefixed lines (default stdout); setting ``interrupt`` (a signal
     handler's event) abandons start-up and ``wait``.
@@ -45,7 +46,7 @@ class Launcher:
         output: IO[str] | None = None,
         interrupt: threading.Event | None = None,
     ) -> None:
-        self.env = dict(os.environ if env is None else env)
+        self.env = settings.environment() if env is None else dict(env)
         self.project: Project = load_project(compose_path, self.env)
         self.names = self.project.selection(services)
         self.timeout_s = timeout_s

@@ -11,7 +11,6 @@ Local differences live in ``x-procmem`` blocks, so one file serves both Docker a
 
 from __future__ import annotations
 
-import os
 import re
 import shlex
 import signal
@@ -22,7 +21,8 @@ from typing import Any
 
 import yaml
 
-from procmem.errors import ConfigError, ProcmemError
+from procmem import settings
+from procmem.errors import BAD_INPUT, ConfigError, ProcmemError
 
 EXTENSION = "x-procmem"
 CONDITIONS = ("service_started", "service_healthy", "service_completed_successfully")
@@ -157,7 +157,7 @@ class Healthcheck:
         alive = words[2] if len(words) >= 3 and words[:2] == ["procmem", "health"] else None
         return cls(
             alive=alive,
-            namespace=env.get("PROCMEM_NAMESPACE") or "default",
+            namespace=settings.namespace(None, env),
             argv=tuple(argv),
             interval_s=duration_s(spec.get("start_interval"), 0.5),
             timeout_s=duration_s(spec.get("timeout"), 30.0),
@@ -180,8 +180,14 @@ class Restart:
         return cls(policy, int(count) if count else None)
 
     def wants(self, exit_code: int, restarts: int) -> bool:
-        """Whether a process that exited with ``exit_code`` after ``restarts`` restarts runs again."""
+        """Whether a process that exited with ``exit_code`` after ``restarts`` restarts runs again.
+
+        Never after ``BAD_INPUT`` (exit status 2: a bad flag, setting, model or database), which
+        would fail the same way again; unlike Docker, which restarts on any failure.
+        """
         if self.policy == "no" or (self.max_retries is not None and restarts >= self.max_retries):
+            return False
+        if exit_code == BAD_INPUT:
             return False
         return self.policy != "on-failure" or exit_code != 0
 
@@ -296,9 +302,9 @@ def _service(
 
 
 def load_project(path: str | Path, env: Mapping[str, str] | None = None) -> Project:
-    """Read, interpolate (with ``env``, default ``os.environ``) and resolve a compose file."""
+    """Read, interpolate (with ``env``, default this process's environment) and resolve a compose file."""
     path = Path(path).resolve()
-    host = dict(os.environ if env is None else env)
+    host = settings.environment() if env is None else dict(env)
     try:
         raw = yaml.safe_load(path.read_text())
     except OSError as exc:
@@ -320,6 +326,9 @@ def load_project(path: str | Path, env: Mapping[str, str] | None = None) -> Proj
                 raise LaunchError(
                     f"service {spec.name} waits for {dep} to be healthy, but {dep} has no healthcheck"
                 )
-    connect = local.get("connect") or host.get("PROCMEM_CONNECT") or "tcp/127.0.0.1:7447"
-    connect_list = connect if isinstance(connect, list) else str(connect).split(",")
-    return Project(path, services, tuple(connect_list), _start_order(services))
+    connect = local.get("connect")
+    if isinstance(connect, list):
+        endpoints = tuple(str(e) for e in connect)
+    else:
+        endpoints = settings.connect(str(connect).split(",") if connect else None, host)
+    return Project(path, services, endpoints, _start_order(services))

@@ -18,9 +18,6 @@ from procmem.errors import SchemaError, TransportError
 from procmem.wire import codec, keys
 from procmem.wire.messages import Ack, ReplyError
 
-PIPELINE_DOWNSTREAM_FIRST = ("memory", "voting", "recognition", "segmentation")
-COUNTS_CONTROLS = ("memory", "voting")
-"""Services whose acks carry ``controls`` by the protocol (used until an ack says otherwise)."""
 STOP_CHECK_S = 0.25
 """How often a wait looks at the stop event (Ctrl-C); it never decides anything about acks."""
 
@@ -39,11 +36,11 @@ def terminal_service(bus: Bus, ack_from: str | None) -> str:
                 f"(alive: {', '.join(sorted(alive)) or 'none'})"
             )
         return ack_from
-    for name in PIPELINE_DOWNSTREAM_FIRST:
+    for name in keys.downstream_first():
         if name in alive:
             return name
     raise TransportError(
-        f"lockstep: none of {', '.join(PIPELINE_DOWNSTREAM_FIRST)} is alive in namespace "
+        f"lockstep: none of {', '.join(keys.downstream_first())} is alive in namespace "
         f"{bus.cfg.namespace}; start the pipeline first or pass --ack-from SERVICE"
     )
 
@@ -59,15 +56,12 @@ class AckGate:
         self._last: Ack | None = None
         self._mark = 0
         key = keys.ack_key(bus.cfg.namespace, service)
-        session = bus.session
-        assert session is not None, "bus is not open"
-        self._sub = session.declare_subscriber(
-            key, lambda s: self._on_ack(s.payload.to_bytes(), str(s.encoding))
-        )
+        self._sub = bus.listen(key, lambda _key, payload, encoding: self._on_ack(payload, encoding))
         baseline = self._baseline(bus, key)
         self.base_controls = (baseline.controls or 0) if baseline is not None else 0
         known = baseline.controls is not None if baseline is not None else None
-        self.counts_controls = service in COUNTS_CONTROLS if known is None else known
+        # before its first ack, whether a service counts marks follows from what it subscribes to
+        self.counts_controls = keys.takes_marks(service) if known is None else known
         self.controls_sent = 0
         self._file_controls = 0
         self._pending: collections.deque[int] = collections.deque()
@@ -75,12 +69,7 @@ class AckGate:
 
     def _baseline(self, bus: Bus, key: str) -> Ack | None:
         """The terminal's last Ack before this replay (a ReplyError means none yet)."""
-        session = bus.session
-        assert session is not None
-        for reply in session.get(key, timeout=5.0):
-            if reply.ok is None:
-                continue
-            msg = codec.decode(reply.ok.payload.to_bytes(), str(reply.ok.encoding))
+        for msg in bus.query(key):
             if isinstance(msg, Ack):
                 return msg
             if isinstance(msg, ReplyError):

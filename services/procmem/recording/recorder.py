@@ -90,8 +90,6 @@ def record(
     acks (``ack/**``: protocol traffic, which a replay must not republish). ``also`` is called
     after each recorded sample (``record --foxglove`` writes its twins with it).
     """
-    import zenoh
-
     from procmem.recording.reader import key_matcher
 
     exprs = resolve_exprs(key_exprs, bus.cfg.namespace)
@@ -99,17 +97,14 @@ def record(
     ack_prefix = f"{keys.ROOT}/{bus.cfg.namespace}/ack/"
     samples: queue.SimpleQueue[tuple[str, bytes, str, int]] = queue.SimpleQueue()
 
-    def listener(sample: zenoh.Sample) -> None:
-        key = str(sample.key_expr)
+    def listener(key: str, payload: bytes, encoding: str) -> None:
         if wanted(key):
-            samples.put((key, sample.payload.to_bytes(), str(sample.encoding), time.time_ns()))
+            samples.put((key, payload, encoding, time.time_ns()))
 
     stats = RecordStats(Path(path))
     with RecordingWriter(path) as writer:
         writer.flush()  # the header reaches the disk at once: an early crash leaves an MCAP file
-        session = bus.session
-        assert session is not None, "bus is not open"
-        subscriber = session.declare_subscriber(subscription(exprs, bus.cfg.namespace), listener)
+        subscriber = bus.listen(subscription(exprs, bus.cfg.namespace), listener)
         bus.alive()
         log.info("recording %s to %s", ", ".join(exprs), path)
         began = time.monotonic()

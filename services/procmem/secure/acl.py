@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, Literal
 
-from procmem.services.service import Service
+from procmem.services import service_class
 from procmem.wire import keys
 
 Verb = Literal["publish", "subscribe", "serve", "query", "token", "watch"]
@@ -46,18 +46,9 @@ def _key(namespace: str, suffix: str) -> str:
     return f"{keys.ROOT}/{namespace}/{suffix}"
 
 
-def _service_classes() -> dict[str, type[Service]]:
-    from procmem.services.memory import MemoryService
-    from procmem.services.recognition import RecognitionService
-    from procmem.services.segmentation import SegmentationService
-    from procmem.services.voting import VotingService
-
-    return {c.name: c for c in (SegmentationService, RecognitionService, VotingService, MemoryService)}
-
-
 def service_grants(name: str, namespace: str = ANY_NAMESPACE) -> Grants:
     """What pipeline service ``name`` may do: its declared keys, its ack and its token."""
-    cls = _service_classes()[name]
+    cls = service_class(name)
     ack, alive = keys.ack_key(namespace, name), keys.alive_key(namespace, name)
     return {
         "publish": (*(t.key(namespace) for t in cls.outputs), ack),
@@ -69,11 +60,9 @@ def service_grants(name: str, namespace: str = ANY_NAMESPACE) -> Grants:
 
 def source_grants(namespace: str = ANY_NAMESPACE) -> Grants:
     """The camera (or a replay standing in for it): frames and marks out, the acks and tokens in."""
-    from procmem.services.capture import OUTPUTS
-
     acks = keys.ack_key(namespace, "*")
     return {
-        "publish": tuple(t.key(namespace) for t in OUTPUTS),
+        "publish": tuple(t.key(namespace) for t in service_class(SOURCE).outputs),
         "subscribe": (acks,),
         "query": (acks,),
         "token": (keys.alive_key(namespace, SOURCE),),

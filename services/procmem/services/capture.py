@@ -24,17 +24,15 @@ import argparse
 import collections
 import dataclasses
 import logging
-import os
 import queue
-import sys
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from procmem import bus
-from procmem.errors import ProcmemError, SchemaError
+from procmem.errors import SchemaError
+from procmem.services.service import Publish, Service
 from procmem.services.sources import SPECS, Item, Source, StandbySource, open_source
 from procmem.wire import keys
 from procmem.wire.messages import DemoControl, Frame
@@ -43,11 +41,6 @@ log = logging.getLogger(__name__)
 
 REPORT_S = 5.0
 """Seconds between progress log lines."""
-OUTPUTS = (keys.FRAME, keys.DEMO_CONTROL)
-"""What capture publishes (the secured bus lets it publish nothing else)."""
-
-
-Publish = Callable[[keys.Topic, Any], None]
 
 
 @dataclass(slots=True)
@@ -222,65 +215,45 @@ def stream(
     return stats
 
 
-def run(
-    cfg: bus.BusConfig,
-    source: Source,
-    stop: threading.Event,
-    report_s: float = REPORT_S,
-    *,
-    loop: bool = False,
-) -> CaptureStats:
-    """Hold the capture liveliness token and stream ``source`` onto the bus."""
-    with bus.Bus(cfg, "capture") as b:
-        for topic in OUTPUTS:
-            b.publisher(topic)
-        b.alive()
-        log.info(
-            "capture: %s -> %s (namespace %s, qos %s)",
-            source.name,
-            b.key(keys.FRAME.suffix),
-            cfg.namespace,
-            cfg.qos,
+class CaptureService(Service):
+    """A source on the bus: frames on ``frame`` and marks on ``demo/control``, on their deadlines."""
+
+    name = "capture"
+    outputs = (keys.FRAME, keys.DEMO_CONTROL)
+    qos = "live"  # a camera does not wait: frames congestion-control DROP unless told otherwise
+
+    def __init__(self, source: Source, report_s: float = REPORT_S, *, loop: bool = False) -> None:
+        self.source, self.report_s, self.loop = source, report_s, loop
+        self.stats = CaptureStats()
+
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--source", required=True, metavar="SRC", help=SPECS)
+        parser.add_argument(
+            "--fps", type=float, help="frame rate (default 30; mcap: the recorded timing unless given)"
         )
-        stats = stream(source, b.publish, stop, report_s, loop=loop)
-        if isinstance(source, StandbySource):
+        parser.add_argument("--loop", action="store_true", help="start a finite source again when it ends")
+        parser.add_argument(
+            "--report-s",
+            type=float,
+            default=REPORT_S,
+            help=f"seconds between progress lines (default {REPORT_S:g})",
+        )
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> CaptureService:
+        return cls(open_source(args.source, args.fps), args.report_s, loop=args.loop)
+
+    def produce(self, publish: Publish, stop: threading.Event) -> None:
+        """Stream the source until it ends; a standby source (``none``) holds the token until stopped."""
+        log.info("capture: %s -> %s", self.source.name, keys.FRAME.suffix)
+        self.stats = stream(self.source, publish, stop, self.report_s, loop=self.loop)
+        if isinstance(self.source, StandbySource):
             stop.wait()
-    log.info("capture: stopped after %s", stats.line())
-    return stats
+        log.info("capture: stopped after %s", self.stats.line())
+
+    def close(self) -> None:
+        self.source.close()
 
 
-def bus_config(args: argparse.Namespace) -> bus.BusConfig:
-    """The shared bus flags, except that capture defaults to live QoS (a camera does not wait)."""
-    cfg = bus.bus_config_from_args(args)
-    if args.qos is None and not os.environ.get("PROCMEM_QOS"):
-        cfg = dataclasses.replace(cfg, qos="live")
-    return cfg
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="procmem run capture", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    bus.add_bus_args(parser)
-    parser.add_argument("--source", required=True, metavar="SRC", help=SPECS)
-    parser.add_argument(
-        "--fps", type=float, help="frame rate (default 30; mcap: the recorded timing unless given)"
-    )
-    parser.add_argument("--loop", action="store_true", help="start a finite source again when it ends")
-    parser.add_argument("--report-s", type=float, default=REPORT_S, help="seconds between progress lines")
-    args = parser.parse_args(argv)
-    import cv2
-
-    cv2.setNumThreads(1)
-    stop = bus.stop_on_signals()
-    try:
-        cfg = bus_config(args)
-        source = open_source(args.source, args.fps)
-        try:
-            run(cfg, source, stop, args.report_s, loop=args.loop)
-        finally:
-            source.close()
-    except ProcmemError as exc:
-        print(f"procmem: error: {exc}", file=sys.stderr)
-        return 1
-    return 0
+SERVICE = CaptureService

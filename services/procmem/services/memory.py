@@ -23,7 +23,18 @@ import logging
 import threading
 from typing import TYPE_CHECKING, Any
 
-from procmem.core.emart import Mode, ProceduralMemory, RecallCandidate
+from procmem.adapters.memory import parse_query, procedure, procedure_list, task_recognition
+from procmem.core.demonstration import (
+    DEMO_LIMIT,
+    DemonstrationSession,
+    Event,
+    Learn,
+    Note,
+    Pair,
+    Recognize,
+)
+from procmem.core.emart import Mode, ProceduralMemory
+from procmem.errors import ConfigError
 from procmem.services.service import Output, Service
 from procmem.wire import keys, messages
 
@@ -32,21 +43,16 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-DEMO_LIMIT = 64
-"""Executions kept per demonstration; a demonstration that never ends is cut here."""
-CUE_LIMIT = 64
-"""Executions kept in the recognition cue (the oldest are dropped)."""
 TOP = 5
 """Candidates published per recognition."""
-
-Pair = tuple[str, str]
+DEFAULT_DB = "procmem-memory.sqlite3"
 
 
 class MemoryService(Service):
     """Learns demonstrations into a ProceduralMemory persisted in a MemoryStore; recognises cues."""
 
     name = "memory"
-    inputs = (keys.EXECUTION_STREAM, "ack/voting")
+    inputs = (keys.EXECUTION_STREAM, keys.ack_suffix("voting"))
     outputs = (keys.TASK_RECOGNIZED, keys.PROCEDURE_LEARNED)
     queryable = "memory/**"
 
@@ -55,17 +61,14 @@ class MemoryService(Service):
     ) -> None:
         from procmem.persistence.store import replay
 
-        self.store, self.mode, self.demo_limit, self.top = store, mode, demo_limit, top
+        self.store, self.mode, self.top = store, mode, top
         self.memory = ProceduralMemory(mode=mode)
         self.demos = replay(store, self.memory)
+        self.session = DemonstrationSession(demo_limit=demo_limit)
         self.lock = threading.Lock()
-        self.demo: list[Pair] | None = None
-        self.demo_name = ""
-        self.cut = False
-        self.cue: list[Pair] = []
         self.processed = 0
         self.pending: list[messages.Ack] = []
-        self.learned = self.recognitions = self.ignored = 0
+        self.learned = self.recognitions = 0
         log.info(
             "memory: %d procedures from %d demonstrations in %s",
             self.memory.n_procedures,
@@ -73,22 +76,47 @@ class MemoryService(Service):
             store.path,
         )
 
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--db", default=DEFAULT_DB, help=f"SQLite memory database (default {DEFAULT_DB})")
+        parser.add_argument(
+            "--recall",
+            choices=("seed", "ordered"),
+            default="seed",
+            help="recall mode (default seed, the paper's)",
+        )
+        parser.add_argument(
+            "--top", type=int, default=TOP, help=f"candidates per recognition (default {TOP})"
+        )
+        parser.add_argument(
+            "--demo-limit",
+            type=int,
+            default=DEMO_LIMIT,
+            help=f"executions per demonstration (default {DEMO_LIMIT})",
+        )
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> MemoryService:
+        from procmem.persistence.store import MemoryStore
+
+        for flag, value in (("--top", args.top), ("--demo-limit", args.demo_limit)):
+            if value < 1:
+                raise ConfigError(flag, value, "must be at least 1")
+        return cls(MemoryStore(args.db), mode=args.recall, demo_limit=args.demo_limit, top=args.top)
+
     # -- messages -------------------------------------------------------------------------------
 
-    def handle(self, key: str, msg: Any) -> list[Output]:
+    def handle(self, key: str, msg: messages.Execution | messages.DemoControl | messages.Ack) -> list[Output]:
         with self.lock:
-            if key.startswith("execution"):
-                self.processed += 1
-                if isinstance(msg, messages.Execution):
-                    return self._execution(msg)
-                if isinstance(msg, messages.DemoControl):
-                    return self._control(msg)
-            elif isinstance(msg, messages.Ack):
+            if isinstance(msg, messages.Ack):
                 self.pending.append(msg)
                 return []
-            self.ignored += 1
-            log.warning("memory: ignored a %s on %s", type(msg).__name__, key)
-            return []
+            self.processed += 1
+            if isinstance(msg, messages.Execution):
+                events = self.session.execution((msg.object, msg.action), msg.stamp_ns)
+            else:
+                events = self.session.mark(msg.command, msg.task, msg.stamp_ns)
+            return [out for event in events for out in self._follow(event)]
 
     def ack(self, key: str, msg: Any) -> messages.Ack | None:
         """Voting's watermark, once every message it had emitted by then was processed here."""
@@ -100,69 +128,35 @@ class MemoryService(Service):
                 return None
             return self.make_ack(frame_seq=done.frame_seq, controls=done.controls)
 
-    def _execution(self, e: messages.Execution) -> list[Output]:
-        pair = (e.object, e.action)
-        if self.demo is not None:
-            if len(self.demo) < self.demo_limit:
-                self.demo.append(pair)
-                if len(self.demo) == self.demo_limit:
-                    log.warning(
-                        "memory: demonstration %r reached %d executions without an end; learning it now",
-                        self.demo_name,
-                        self.demo_limit,
-                    )
-                    self.cut = True
-                    return self._learn(e.stamp_ns)
+    def _follow(self, event: Event) -> list[Output]:
+        if isinstance(event, Note):
+            log.warning("memory: %s", event.text)
             return []
-        if self.cut:  # executions of a cut demonstration, until its end mark
-            return []
-        self.cue = [*self.cue, pair][-CUE_LIMIT:]
-        rec = self.recognition(self.cue, seq=self.recognitions, stamp_ns=e.stamp_ns, mode=self.mode)
-        self.recognitions += 1
-        return [(keys.TASK_RECOGNIZED, rec)]
+        if isinstance(event, Recognize):
+            rec = self.recognition(event.cue, seq=self.recognitions, stamp_ns=event.stamp_ns, mode=self.mode)
+            self.recognitions += 1
+            return [(keys.TASK_RECOGNIZED, rec)]
+        return [(keys.PROCEDURE_LEARNED, self._learn(event))]
 
-    def _control(self, c: messages.DemoControl) -> list[Output]:
-        if c.command == "end":
-            if self.demo is None:
-                if not self.cut:
-                    log.warning("memory: end of %r without a start; ignored", c.task)
-                self.cut = False
-                return []
-            return self._learn(c.stamp_ns)
-        if self.demo:
-            log.warning("memory: demonstration %r never ended; discarded", self.demo_name)
-        self.demo, self.cut = None, False
-        if c.command == "start":
-            self.demo, self.demo_name = [], c.task
-        else:
-            self.cue = []
-        return []
-
-    def _learn(self, stamp_ns: int) -> list[Output]:
+    def _learn(self, demo: Learn) -> messages.ProcedureLearned:
         from procmem.persistence.store import Demonstration, procedure_row
 
-        demo, name = self.demo or [], self.demo_name
-        self.demo = None
-        if not demo:
-            log.warning("memory: empty demonstration of %r ignored", name)
-            return []
         before = self.memory.n_procedures
-        seqs = [*self.demos.get(name, []), demo]
-        j = self.memory.consolidate(seqs, name)
+        seqs = [*self.demos.get(demo.name, []), demo.executions]
+        j = self.memory.consolidate(seqs, demo.name)
         row = procedure_row(self.memory, j)
-        self.store.record(Demonstration(name, demo, stamp_ns), [row])
-        self.demos[name] = seqs
+        self.store.record(Demonstration(demo.name, demo.executions, demo.stamp_ns), [row])
+        self.demos[demo.name] = seqs
         self.learned += 1
-        learned = messages.ProcedureLearned(
+        return messages.ProcedureLearned(
             seq=self.learned - 1,
-            stamp_ns=stamp_ns,
+            stamp_ns=demo.stamp_ns,
             procedure_id=j,
             name=row.name,
             sequence=[list(p) for p in row.sequence],
             demonstrations=max(row.demonstrations, 1),
             created=self.memory.n_procedures > before,
         )
-        return [(keys.PROCEDURE_LEARNED, learned)]
 
     # -- answers --------------------------------------------------------------------------------
 
@@ -170,74 +164,30 @@ class MemoryService(Service):
         self, cue: list[Pair], *, seq: int, stamp_ns: int, mode: Mode
     ) -> messages.TaskRecognition:
         """Rank the procedures against ``cue``; the best one's full and remaining sequences."""
-        found: list[RecallCandidate] = self.memory.recognize(cue, mode=mode, top=self.top)
-        best = found[0] if found else None
-        return messages.TaskRecognition(
-            seq=seq,
-            stamp_ns=stamp_ns,
-            mode=mode,
-            cue=[list(p) for p in cue],
-            candidates=[
-                messages.Candidate(
-                    procedure_id=c.procedure_id, name=c.name, activation=c.activation, match=c.match
-                )
-                for c in found
-            ],
-            procedure_id=best.procedure_id if best else None,
-            name=best.name if best else None,
-            sequence=[list(p) for p in self.memory.recall(best.procedure_id)] if best else [],
-            remaining=[list(p) for p in best.remaining] if best else [],
-        )
-
-    def procedure(self, j: int) -> messages.Procedure:
-        return messages.Procedure(
-            procedure_id=j,
-            name=self.memory.names_[j],
-            sequence=[list(p) for p in self.memory.recall(j)],
-            demonstrations=self.memory.demonstrations_[j],
-        )
+        return task_recognition(self.memory, cue, seq=seq, stamp_ns=stamp_ns, mode=mode, top=self.top)
 
     def query(self, path: str, params: str) -> Any:
         """The answer to ``memory/<path>?<params>``: a message, or ReplyError."""
         with self.lock:
-            args = dict(p.partition("=")[::2] for p in params.replace("&", ";").split(";") if p)
-            if path == "procedures":
-                return messages.ProcedureList(
-                    procedures=[self.procedure(j) for j in range(self.memory.n_procedures)]
-                )
-            if path.startswith("procedure/"):
-                ident = path.removeprefix("procedure/")
-                if not ident.isdigit() or int(ident) >= self.memory.n_procedures:
-                    return messages.ReplyError(error=f"no procedure {ident!r}")
-                return self.procedure(int(ident))
-            if path == "recall":
-                return self._recall_query(args)
-            if path == "stats":
-                return messages.MemoryStats(
-                    procedures=self.memory.n_procedures,
-                    executions=self.memory.n_executions,
-                    objects=list(self.memory.objects_),
-                    actions=list(self.memory.actions_),
-                    learned=self.learned,
-                    recognitions=self.recognitions,
-                )
-            return messages.ReplyError(
-                error=f"unknown memory query {path!r}: use procedures, procedure/<id>, recall?cue=..., stats"
+            q = parse_query(path, params, self.mode)
+            if isinstance(q, messages.ReplyError):
+                return q
+            if q.kind == "procedures":
+                return procedure_list(self.memory)
+            if q.kind == "procedure":
+                if int(q.procedure) >= self.memory.n_procedures:
+                    return messages.ReplyError(error=f"no procedure {q.procedure!r}")
+                return procedure(self.memory, int(q.procedure))
+            if q.kind == "recall":
+                return self.recognition(q.cue, seq=0, stamp_ns=0, mode=q.mode)
+            return messages.MemoryStats(
+                procedures=self.memory.n_procedures,
+                executions=self.memory.n_executions,
+                objects=list(self.memory.objects_),
+                actions=list(self.memory.actions_),
+                learned=self.learned,
+                recognitions=self.recognitions,
             )
-
-    def _recall_query(self, args: dict[str, str]) -> Any:
-        if "cue" not in args:
-            return messages.ReplyError(error="recall needs cue=object:action,object:action,...")
-        mode = args.get("mode", self.mode)
-        if mode not in ("seed", "ordered"):
-            return messages.ReplyError(error=f"mode must be seed or ordered, not {mode!r}")
-        cue: list[Pair] = []
-        for item in filter(None, args["cue"].split(",")):
-            obj, sep, act = item.rpartition(":")
-            if not sep or not obj or not act:
-                return messages.ReplyError(error=f"cue item {item!r} is not object:action")
-            cue.append((obj, act))
-        return self.recognition(cue, seq=0, stamp_ns=0, mode=mode)  # type: ignore[arg-type]
 
     def answer(self, key: str, parameters: str) -> tuple[str, Any]:
         """Gets on ``memory/**``: reply on the asked key, or on memory/stats|error for a wildcard."""
@@ -249,36 +199,6 @@ class MemoryService(Service):
 
     def close(self) -> None:
         self.store.close()
-        if self.ignored:
-            log.warning("memory: ignored %d unexpected messages", self.ignored)
 
 
-def main(argv: list[str] | None = None) -> int:
-    from procmem.bus import add_bus_args, bus_config_from_args, run_service
-    from procmem.errors import ConfigError
-    from procmem.persistence.store import MemoryStore
-
-    parser = argparse.ArgumentParser(prog="procmem run memory", description=__doc__.split("\n\n")[0])
-    add_bus_args(parser)
-    parser.add_argument("--db", default="procmem-memory.sqlite3", help="SQLite memory database")
-    parser.add_argument(
-        "--recall",
-        choices=("seed", "ordered"),
-        default="seed",
-        help="recall mode (default seed, the paper's)",
-    )
-    parser.add_argument("--top", type=int, default=TOP, help="candidates per recognition")
-    parser.add_argument("--demo-limit", type=int, default=DEMO_LIMIT, help="executions per demonstration")
-    args = parser.parse_args(argv)
-    for flag, value in (("--top", args.top), ("--demo-limit", args.demo_limit)):
-        if value < 1:
-            raise ConfigError(flag, value, "must be at least 1")
-    cfg = bus_config_from_args(args)
-
-    def build() -> MemoryService:
-        service = MemoryService(
-            MemoryStore(args.db), mode=args.recall, demo_limit=args.demo_limit, top=args.top
-        )
-        return service
-
-    return run_service(build, cfg)
+SERVICE = MemoryService

@@ -13,9 +13,7 @@ forgotten whenever a stream's frame seq goes backwards.
 from __future__ import annotations
 
 import argparse
-from typing import Any
 
-from procmem import bus
 from procmem.adapters.hypotheses import core_hypotheses
 from procmem.adapters.observations import observation
 from procmem.core.recognizer import PerceptionModel, Recognizer
@@ -31,30 +29,18 @@ class RecognitionService(Service):
     def __init__(self, model: PerceptionModel) -> None:
         self.recognizer = Recognizer(model)
 
-    def handle(self, key: str, msg: Any) -> list[Output]:
-        if not isinstance(msg, messages.Hypotheses):
-            return []
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--model", metavar="NPZ", help="perception model (default: the bundled one)")
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> RecognitionService:
+        from procmem.persistence.models import DEFAULT_MODEL, load_model
+
+        return cls(load_model(args.model or DEFAULT_MODEL))
+
+    def handle(self, key: str, msg: messages.Hypotheses) -> list[Output]:
         return [(keys.OBSERVATION, observation(msg, self.recognizer.observe(core_hypotheses(msg))))]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="procmem run recognition",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("--model", metavar="NPZ", help="perception model (default: the bundled one)")
-    bus.add_bus_args(p)
-    return p
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    cfg = bus.bus_config_from_args(args)
-
-    def build() -> RecognitionService:
-        from procmem.persistence.models import DEFAULT_MODEL, load_model
-
-        return RecognitionService(load_model(args.model or DEFAULT_MODEL))
-
-    return bus.run_service(build, cfg)
+SERVICE = RecognitionService

@@ -6,45 +6,31 @@ Examples::
     procmem run router -l tcp/0.0.0.0:7447              # reachable from other hosts
     procmem run router -l tcp/10.0.0.2:7447 -e tcp/10.0.0.1:7447   # and linked to another host's router
     procmem run router -c certs/router.json5 -l tls/127.0.0.1:7447  # mTLS + ACL (procmem certs)
+
+Without ``--listen`` it listens on the ``--connect`` endpoint (so ``-e`` and ``$PROCMEM_CONNECT``
+name the same port for the router and its clients); with ``--listen``, ``-e`` names other routers
+to link to (several hosts). It holds its liveliness token until stopped.
 """
 
 from __future__ import annotations
 
 import argparse
-import logging
-import sys
-import threading
 from dataclasses import replace
 
-from procmem import bus
-from procmem.errors import ProcmemError
-
-log = logging.getLogger(__name__)
+from procmem.services.service import Service
+from procmem.settings import BusConfig
 
 
-def run(cfg: bus.BusConfig, stop: threading.Event) -> None:
-    """Hold a router session (and its liveliness token) until ``stop`` is set."""
-    with bus.Bus(cfg, "router") as b:
-        b.alive()
-        log.info("router: listening on %s", ", ".join(cfg.listen))
-        while not stop.wait(0.5):
-            pass
+class RouterService(Service):
+    """A session in router mode that only holds its token (the default ``produce``)."""
+
+    name = "router"
+
+    @classmethod
+    def bus_config(cls, args: argparse.Namespace) -> BusConfig:
+        cfg = super().bus_config(args)
+        peers = tuple(args.connect or ()) if cfg.listen else ()
+        return replace(cfg, mode="router", listen=cfg.listen or cfg.connect, connect=peers)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="procmem run router", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    bus.add_bus_args(parser)
-    args = parser.parse_args(argv)
-    cfg = bus.bus_config_from_args(args)
-    # With --listen, -e names other routers to link to (several hosts); without, where to listen.
-    peers = tuple(args.connect or ()) if cfg.listen else ()
-    cfg = replace(cfg, mode="router", listen=cfg.listen or cfg.connect, connect=peers)
-    stop = bus.stop_on_signals()
-    try:
-        run(cfg, stop)
-    except ProcmemError as exc:
-        print(f"procmem: error: {exc}", file=sys.stderr)
-        return 1
-    return 0
+SERVICE = RouterService

@@ -13,9 +13,7 @@ message, with status ``no_depth``, ``no_plane`` or ``size_mismatch`` and no regi
 from __future__ import annotations
 
 import argparse
-from typing import Any
 
-from procmem import bus
 from procmem.adapters.hypotheses import segment_frame
 from procmem.core.segment import SegmentParams
 from procmem.core.skin import SkinHistogram
@@ -31,40 +29,30 @@ class SegmentationService(Service):
     def __init__(self, params: SegmentParams | None = None, skin: SkinHistogram | None = None) -> None:
         self.params, self.skin = params or SegmentParams(), skin
 
-    def handle(self, key: str, msg: Any) -> list[Output]:
-        if not isinstance(msg, messages.Frame):
-            return []
-        hyps, _ = segment_frame(msg, self.params, self.skin)
-        return [(keys.HYPOTHESES, hyps)]
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument(
+            "--skin",
+            choices=("rule", "histogram"),
+            default="rule",
+            help="skin detector: the YCrCb rule (default) or the bundled UCI colour histogram",
+        )
+        parser.add_argument(
+            "--skin-model", metavar="NPZ", help="skin histogram file (implies --skin histogram)"
+        )
 
-
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="procmem run segmentation",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument(
-        "--skin",
-        choices=("rule", "histogram"),
-        default="rule",
-        help="skin detector: the YCrCb rule (default) or the bundled UCI colour histogram",
-    )
-    p.add_argument("--skin-model", metavar="NPZ", help="skin histogram file (implies --skin histogram)")
-    bus.add_bus_args(p)
-    return p
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    cfg = bus.bus_config_from_args(args)
-
-    def build() -> SegmentationService:
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> SegmentationService:
         from procmem.persistence.models import DEFAULT_SKIN, load_skin
 
         skin = None
         if args.skin_model or args.skin == "histogram":
             skin = load_skin(args.skin_model or DEFAULT_SKIN)
-        return SegmentationService(skin=skin)
+        return cls(skin=skin)
 
-    return bus.run_service(build, cfg)
+    def handle(self, key: str, msg: messages.Frame) -> list[Output]:
+        hyps, _ = segment_frame(msg, self.params, self.skin)
+        return [(keys.HYPOTHESES, hyps)]
+
+
+SERVICE = SegmentationService

@@ -1,34 +1,62 @@
-"""What a service is, without any transport: inputs, outputs and per-message logic.
+"""What a service is, without any transport: its flags, inputs, outputs and per-message logic.
 
-A service module subclasses ``Service``; ``procmem.bus.serve`` runs it over Zenoh, and tests call
-``handle`` directly. ``handle`` gets the key suffix a message came on (relative to the namespace)
-and returns the messages to publish, with their topics, in order.
+A service module subclasses ``Service`` and names the class ``SERVICE``; ``procmem run <name>``
+parses its flags and ``procmem.bus.run_service`` runs it over Zenoh, and tests call ``handle``
+directly. ``handle`` gets the key suffix a message came on (relative to the namespace), already
+decoded as the type that key carries, and returns the messages to publish, with their topics, in
+order. A service without inputs (capture, the router) publishes from ``produce`` instead.
 """
 
 from __future__ import annotations
 
+import argparse
+import threading
+from collections.abc import Callable
 from typing import Any, ClassVar
 
+from procmem import settings
 from procmem.wire import messages
-from procmem.wire.keys import Topic
+from procmem.wire.keys import QosMode, Topic
 
 Output = tuple[Topic, Any]
+Publish = Callable[[Topic, Any], None]
 
 FRAME_INDEXED: tuple[type[Any], ...] = (messages.Frame, messages.Hypotheses, messages.Observation)
 """Messages whose ``seq`` is the seq of the frame they describe."""
 
 
 class Service:
-    """Base class: subclasses set ``name``, ``inputs`` and ``outputs`` and implement ``handle``."""
+    """Base class: subclasses set ``name``, ``inputs`` and ``outputs`` and implement ``handle``
+    (or, without inputs, ``produce``)."""
 
     name: ClassVar[str]
-    inputs: ClassVar[tuple[str, ...]]
+    inputs: ClassVar[tuple[str, ...]] = ()
     """Key expressions relative to ``procmem/<namespace>/``, e.g. ``"frame"`` or ``"execution/**"``."""
-    outputs: ClassVar[tuple[Topic, ...]]
+    outputs: ClassVar[tuple[Topic, ...]] = ()
     queryable: ClassVar[str | None] = None
     """A key expression (relative) this service answers gets on, with ``answer``; None for none."""
+    qos: ClassVar[QosMode] = "deterministic"
+    """The QoS mode when neither ``--qos`` nor ``$PROCMEM_QOS`` gives one."""
 
     _acks: int = 0
+
+    # -- as a process -----------------------------------------------------------------------------
+
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        """The process's own flags (the bus flags are added for every service)."""
+
+    @classmethod
+    def bus_config(cls, args: argparse.Namespace) -> settings.BusConfig:
+        """How this process reaches the bus, from the bus flags and the environment."""
+        return settings.bus_config_from_args(args, qos=cls.qos)
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> Service:
+        """The service its parsed flags describe; models and databases are opened (and checked) here."""
+        return cls()
+
+    # -- per message ------------------------------------------------------------------------------
 
     def handle(self, key: str, msg: Any) -> list[Output]:
         """Process one decoded input message; return what to publish."""
@@ -60,6 +88,11 @@ class Service:
         Called on a Zenoh thread, concurrently with ``handle``: guard shared state.
         """
         raise NotImplementedError
+
+    def produce(self, publish: Publish, stop: threading.Event) -> None:
+        """A service without inputs publishes from here until it is done or ``stop`` is set; the
+        default holds the session (and its liveliness token) until stopped."""
+        stop.wait()
 
     def close(self) -> None:
         """Release resources when the service stops (optional)."""

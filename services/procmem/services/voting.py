@@ -51,13 +51,30 @@ class VotingService(Service):
         self.executions = 0
         self.dropped: collections.Counter[str] = collections.Counter()
 
-    def handle(self, key: str, msg: Any) -> list[Output]:
-        if key == keys.OBSERVATION.suffix and isinstance(msg, messages.Observation):
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument(
+            "--window",
+            type=int,
+            default=DEFAULT_WINDOW,
+            help=f"majority window, frames (default {DEFAULT_WINDOW})",
+        )
+        parser.add_argument(
+            "--min-frames",
+            type=int,
+            default=DEFAULT_MIN_FRAMES,
+            help=f"shortest execution, frames; shorter runs are noise (default {DEFAULT_MIN_FRAMES})",
+        )
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> VotingService:
+        return cls(window=args.window, min_frames=args.min_frames)
+
+    def handle(self, key: str, msg: messages.Observation | messages.DemoControl) -> list[Output]:
+        if isinstance(msg, messages.Observation):
             out = self._observe(msg)
-        elif key == keys.DEMO_CONTROL.suffix and isinstance(msg, messages.DemoControl):
-            out = self._control(msg)
         else:
-            raise SchemaError(type(msg).__name__, f"not expected on {key}", "wrong_type")
+            out = self._control(msg)
         self.emitted += len(out)
         return out
 
@@ -131,25 +148,4 @@ class VotingService(Service):
             log.info("voting: dropped observations %s", dict(self.dropped))
 
 
-def main(argv: list[str] | None = None) -> int:
-    from procmem import bus
-
-    parser = argparse.ArgumentParser(
-        prog="procmem run voting", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument(
-        "--window",
-        type=int,
-        default=DEFAULT_WINDOW,
-        help=f"majority window, frames (default {DEFAULT_WINDOW})",
-    )
-    parser.add_argument(
-        "--min-frames",
-        type=int,
-        default=DEFAULT_MIN_FRAMES,
-        help=f"shortest execution, frames; shorter runs are noise (default {DEFAULT_MIN_FRAMES})",
-    )
-    bus.add_bus_args(parser)
-    args = parser.parse_args(argv)
-    cfg = bus.bus_config_from_args(args)
-    return bus.run_service(lambda: VotingService(window=args.window, min_frames=args.min_frames), cfg)
+SERVICE = VotingService

@@ -10,12 +10,9 @@ Every key lives under ``procmem/<namespace>/``. Services never spell key strings
 
 from __future__ import annotations
 
-import os
-import re
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from procmem.errors import ConfigError
 from procmem.wire import messages
 
 QosClass = Literal["stream", "lossless"]
@@ -23,9 +20,8 @@ QosMode = Literal["live", "deterministic"]
 
 ROOT = "procmem"
 DEFAULT_NAMESPACE = "default"
-NAMESPACE_ENV = "PROCMEM_NAMESPACE"
 SERVICES: tuple[str, ...] = ("capture", "segmentation", "recognition", "voting", "memory")
-"""The five pipeline processes, upstream first."""
+"""The five pipeline processes, upstream first (capture, the source, first)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,9 +92,23 @@ EXECUTION_STREAM = "execution/**"
 """What the memory subscribes to: executions and the demonstration marks voting forwards, in order."""
 
 
+def ack_suffix(service: str) -> str:
+    """Where ``service`` publishes its lockstep progress (``Ack``), relative to the namespace."""
+    return f"ack/{service}"
+
+
 def ack_key(namespace: str, service: str) -> str:
     """Where ``service`` publishes its lockstep progress (``Ack``)."""
-    return f"{ROOT}/{namespace}/ack/{service}"
+    return f"{ROOT}/{namespace}/{ack_suffix(service)}"
+
+
+def message_on(suffix: str) -> type[Any] | None:
+    """The message type a key (relative to the namespace) carries: its topic's, Ack on the ack
+    keys; None for keys outside the table."""
+    topic = next((t for t in TOPICS if t.suffix == suffix), None)
+    if topic is not None:
+        return topic.message
+    return messages.Ack if suffix.startswith(ack_suffix("")) else None
 
 
 def alive_key(namespace: str, service: str) -> str:
@@ -119,12 +129,11 @@ def topic_for_key(key: str) -> Topic | None:
     return next((t for t in TOPICS if t.suffix == parts[2]), None)
 
 
-_NAMESPACE = re.compile(r"^[A-Za-z0-9_\-]+$")
+def downstream_first() -> tuple[str, ...]:
+    """The pipeline's processes that take input, the last stage first (what lockstep waits on)."""
+    return tuple(reversed(SERVICES[1:]))
 
 
-def resolve_namespace(flag: str | None) -> str:
-    """Namespace precedence: the flag, then ``$PROCMEM_NAMESPACE``, then ``default``."""
-    value = flag or os.environ.get(NAMESPACE_ENV) or DEFAULT_NAMESPACE
-    if not _NAMESPACE.match(value):
-        raise ConfigError("namespace", value, "use letters, digits, '_' and '-' only")
-    return value
+def takes_marks(service: str) -> bool:
+    """Whether ``service`` subscribes to demonstration marks (so its acks count them)."""
+    return any(t.message is messages.DemoControl and service in t.subscribers for t in TOPICS)

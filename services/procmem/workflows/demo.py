@@ -13,7 +13,6 @@ import dataclasses
 import functools
 import json
 import logging
-import os
 import re
 import time
 from collections.abc import Callable
@@ -21,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from procmem import settings
 from procmem.bus import Bus, BusConfig, Inbox
 from procmem.errors import ConfigError
 from procmem.recording.replay import ReplayOptions, replay
@@ -109,7 +109,7 @@ def pipeline_env(
     The router on ``port``, the memory in ``db``, no camera (replay plays its part), quiet logs.
     """
     return {
-        **os.environ,
+        **settings.environment(),
         "PROCMEM_PORT": str(port),
         "PROCMEM_NAMESPACE": namespace,
         "PROCMEM_DB": str(db.resolve()),

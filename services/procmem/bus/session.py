@@ -1,9 +1,8 @@
-"""The Zenoh shell: explicit session config, declared publishers and subscribers, clean shutdown.
+"""One Zenoh session per procmem program: explicit config, declared publishers and subscribers,
+queries and liveliness, clean shutdown. Everything that talks to the bus goes through ``Bus``.
 
 Default topology: one router (``procmem run router``) listening on ``tcp/127.0.0.1:7447``, every
 service a client of it, multicast scouting off. ``--connect``/``--listen``/``--config`` change it.
-``serve`` runs a ``Service``: one inbox merges its subscriptions in arrival order, bad payloads
-are logged once per kind and counted, and the service keeps serving.
 """
 
 from __future__ import annotations
@@ -11,38 +10,19 @@ from __future__ import annotations
 import collections
 import contextlib
 import json
-import logging
-import signal
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import zenoh
 
-from procmem.errors import ProcmemError, SchemaError, TransportError
-from procmem.services.service import Service
-from procmem.settings import (  # re-exported: services take their config from procmem.bus
-    DEFAULT_ENDPOINT,
-    BusConfig,
-    add_bus_args,
-    bus_config_from_args,
-)
+from procmem.errors import ConfigError, ProcmemError, TransportError
+from procmem.settings import BusConfig
 from procmem.wire import codec, keys
 from procmem.wire.keys import Topic
-
-log = logging.getLogger(__name__)
-
-__all__ = [
-    "DEFAULT_ENDPOINT",
-    "BusConfig",
-    "add_bus_args",
-    "bus_config_from_args",
-    "Bus",
-    "Inbox",
-    "serve",
-    "run_service",
-]
 
 LIVE_RING = 2
 """Frames a live-mode subscriber keeps: the newest wins."""
@@ -51,11 +31,35 @@ LINGER_S = 0.2
 CONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}
 """How a session retries its endpoints (at open, and after losing its router): soon after the router
 (re)starts, and at least once a second; a client gives up at open after ``connect_timeout_ms``."""
+QUERY_TIMEOUT_S = 5.0
+"""How long a get waits for its replies."""
+
+OnSample = Callable[[str, bytes, str], None]
+"""A subscriber's callback: (key, payload, encoding) of each sample."""
+OnQuery = Callable[[str, str], tuple[str, Any]]
+"""A queryable's answer to (key, parameters): (reply key, message); a ProcmemError is an error reply."""
+
+
+def _config_file(path: str) -> zenoh.Config:
+    """A Zenoh config file, or ConfigError naming it (Zenoh's own error would read "cannot connect")."""
+    where = Path(path)
+    if not where.exists():
+        raise ConfigError("--zenoh-config", path, "no such file")
+    if not where.is_file():
+        raise ConfigError("--zenoh-config", path, "not a file")
+    try:
+        return zenoh.Config.from_file(path)
+    except zenoh.ZError as exc:
+        raise ConfigError("--zenoh-config", path, f"not a Zenoh JSON5 config: {_first_line(exc)}") from None
+
+
+def _first_line(exc: Exception) -> str:
+    return str(exc).splitlines()[0].split(" at /")[0] if str(exc) else type(exc).__name__  # no Rust location
 
 
 def zenoh_config(cfg: BusConfig) -> zenoh.Config:
     """An explicit Zenoh config: only the paths procmem sets, on top of an optional file."""
-    conf = zenoh.Config.from_file(cfg.config_file) if cfg.config_file else zenoh.Config()
+    conf = _config_file(cfg.config_file) if cfg.config_file else zenoh.Config()
     conf.insert_json5("mode", json.dumps(cfg.mode))
     if cfg.connect:
         conf.insert_json5("connect/endpoints", json.dumps(list(cfg.connect)))
@@ -75,35 +79,15 @@ def zenoh_config(cfg: BusConfig) -> zenoh.Config:
 
 
 def open_session(cfg: BusConfig) -> zenoh.Session:
-    """Open a session or raise TransportError with one readable line."""
+    """Open a session, or raise ConfigError (bad config file) or TransportError with one readable line."""
     zenoh.init_log_from_env_or("error")
+    conf = zenoh_config(cfg)
     try:
-        return zenoh.open(zenoh_config(cfg))
+        return zenoh.open(conf)
     except zenoh.ZError as exc:
         where = ", ".join(cfg.listen or cfg.connect)
         verb = "listen on" if cfg.mode == "router" else "connect to"
-        reason = str(exc).splitlines()[0].split(" at /")[0]  # drop zenoh's Rust source location
-        raise TransportError(f"cannot {verb} {where}: {reason}") from None
-
-
-class Rejections:
-    """Counts rejected payloads per kind and logs the first of each kind."""
-
-    def __init__(self, service: str) -> None:
-        self.service = service
-        self.counts: collections.Counter[str] = collections.Counter()
-
-    def add(self, key: str, error: ProcmemError) -> None:
-        kind = error.kind if isinstance(error, SchemaError) else type(error).__name__
-        self.counts[kind] += 1
-        if self.counts[kind] == 1:
-            log.warning(
-                "%s: rejected a message on %s (%s): %s; counting further ones", self.service, key, kind, error
-            )
-
-    @property
-    def total(self) -> int:
-        return sum(self.counts.values())
+        raise TransportError(f"cannot {verb} {where}: {_first_line(exc)}") from None
 
 
 @dataclass
@@ -207,47 +191,52 @@ class Bus:
         payload, encoding = codec.encode(msg)
         self.put(key, payload, encoding)
 
-    def subscribe(self, key_exprs: list[str], inbox: Inbox) -> None:
-        """Subscribe to absolute key expressions, all feeding one inbox in publication order."""
+    def listen(self, key_expr: str, on_sample: OnSample) -> zenoh.Subscriber:
+        """Subscribe to an absolute key expression; ``on_sample`` runs on Zenoh's receive thread.
+
+        Running it there (``indirect=False``) keeps samples of different keys in publication
+        order: with Zenoh's default each subscription gets a Python thread of its own. So the
+        callback must not block (queue the sample, or decode a small message). Undeclared at
+        ``close``, or earlier by the caller.
+        """
 
         def listener(sample: zenoh.Sample) -> None:
-            inbox.put(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
+            on_sample(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
 
-        # Run the listener on Zenoh's own receive thread (indirect=False): with the default, each
-        # subscription gets its own Python thread and samples of different keys reach the inbox out
-        # of publication order. The listener only appends under a lock, so it never blocks Zenoh.
         handler = zenoh.handlers.Callback(listener, indirect=False)
+        subscriber = self._session().declare_subscriber(key_expr, handler)
+        self._declared.append(subscriber)
+        return subscriber
+
+    def subscribe(self, key_exprs: list[str], inbox: Inbox) -> None:
+        """Subscribe to absolute key expressions, all feeding one inbox in publication order."""
         for expr in key_exprs:
-            self._declared.append(self._session().declare_subscriber(expr, handler))
+            self.listen(expr, inbox.put)
 
-    def serve_progress(self, key: str, progress: Progress) -> None:
-        """Answer gets on ``key`` with the last Ack (or a ReplyError before the first one)."""
-        from procmem.wire.messages import ReplyError
+    def answer(self, key_expr: str, on_query: OnQuery) -> None:
+        """Answer gets on an absolute key expression with ``on_query`` (called on a Zenoh thread)."""
 
-        def on_query(query: zenoh.Query) -> None:
-            msg = progress.last if progress.last is not None else ReplyError(error="no message handled yet")
-            payload, encoding = codec.encode(msg)
-            query.reply(key, payload, encoding=zenoh.Encoding(encoding))
-
-        self._declared.append(self._session().declare_queryable(key, on_query))
-
-    def serve_queries(self, service: Service, rejections: Rejections) -> None:
-        """Answer gets on the service's queryable key expression with ``service.answer``."""
-        prefix = self.key("")
-
-        def on_query(query: zenoh.Query) -> None:
-            key = str(query.key_expr)
+        def reply(query: zenoh.Query) -> None:
             try:
-                reply_key, msg = service.answer(key[len(prefix) :], str(query.parameters))
+                key, msg = on_query(str(query.key_expr), str(query.parameters))
             except ProcmemError as exc:
-                rejections.add(key, exc)
                 query.reply_err(str(exc))
                 return
             payload, encoding = codec.encode(msg)
-            query.reply(self.key(reply_key), payload, encoding=zenoh.Encoding(encoding))
+            query.reply(key, payload, encoding=zenoh.Encoding(encoding))
 
-        assert service.queryable is not None
-        self._declared.append(self._session().declare_queryable(self.key(service.queryable), on_query))
+        self._declared.append(self._session().declare_queryable(key_expr, reply))
+
+    def query(self, key_expr: str, parameters: str = "", timeout_s: float = QUERY_TIMEOUT_S) -> list[Any]:
+        """The decoded replies to a get (error replies and undecodable ones are left out)."""
+        out = []
+        selector = f"{key_expr}?{parameters}" if parameters else key_expr
+        for reply in self._session().get(selector, timeout=timeout_s):
+            if reply.ok is None:
+                continue
+            with contextlib.suppress(ProcmemError):
+                out.append(codec.decode(reply.ok.payload.to_bytes(), str(reply.ok.encoding)))
+        return out
 
     def alive(self) -> None:
         """Hold this program's liveliness token (``procmem/<ns>/alive/<name>``) until close."""
@@ -258,104 +247,3 @@ class Bus:
         """Names of the procmem programs whose liveliness tokens are visible now."""
         replies = self._session().liveliness().get(keys.alive_key(self.cfg.namespace, "*"), timeout=timeout_s)
         return {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None}
-
-
-@dataclass
-class Progress:
-    """The last Ack a service published, answered to ``get`` on its ack key (replay's baseline)."""
-
-    last: Any = None
-
-
-def stop_on_signals() -> threading.Event:
-    """An event set by SIGINT or SIGTERM, so loops end cleanly instead of by traceback."""
-    stop = threading.Event()
-
-    def handler(signum: int, frame: object) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
-    return stop
-
-
-def serve(service: Service, cfg: BusConfig, stop: threading.Event) -> Rejections:
-    """Run ``service`` on the bus until ``stop`` is set; returns the rejection counts."""
-    rejections = Rejections(service.name)
-    with Bus(cfg, service.name) as bus:
-        for topic in service.outputs:
-            bus.publisher(topic)
-        ack_key = keys.ack_key(cfg.namespace, service.name)
-        bus.declare_publisher(ack_key)
-        progress = Progress()
-        bus.serve_progress(ack_key, progress)
-        prefix = bus.key("")
-        ring = frozenset(t.key(cfg.namespace) for t in keys.TOPICS if t.qos == "stream" and cfg.qos == "live")
-        inbox = Inbox(ring_keys=ring)
-        bus.subscribe([bus.key(s) for s in service.inputs], inbox)
-        if service.queryable is not None:
-            bus.serve_queries(service, rejections)
-        bus.alive()
-        log.info(
-            "%s: ready on %s (namespace %s, %s)", service.name, ", ".join(cfg.connect), cfg.namespace, cfg.qos
-        )
-        handled = 0
-        while not stop.is_set():
-            item = inbox.get(timeout=0.1)
-            if item is None:
-                continue
-            key, payload, encoding = item
-            suffix = key[len(prefix) :]
-            try:
-                msg = codec.decode(payload, encoding)
-                outputs = service.handle(suffix, msg)
-            except ProcmemError as exc:
-                rejections.add(key, exc)
-                continue
-            for topic, out in outputs:
-                bus.publish(topic, out)
-            ack = service.ack(suffix, msg)
-            if ack is not None:
-                bus.publish_to(ack_key, ack)
-                progress.last = ack
-            handled += 1
-        service.close()
-        log.info(
-            "%s: stopped after %d messages; rejected %d %s; dropped %d stale frames",
-            service.name,
-            handled,
-            rejections.total,
-            dict(rejections.counts),
-            inbox.dropped,
-        )
-    return rejections
-
-
-def wait_for(predicate: Any, timeout_s: float, interval_s: float = 0.02) -> bool:
-    """Poll ``predicate`` until true or timeout (for start-up checks, never for data flow)."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(interval_s)
-    return bool(predicate())
-
-
-def run_service(build: Any, cfg: BusConfig) -> int:
-    """Entry of every service process: one-thread numerics, signals, serve, one-line errors.
-
-    ``build`` is a zero-argument callable returning the Service, called after start-up checks so
-    that a missing model or database is reported before the service claims to be alive.
-    """
-    import cv2
-
-    cv2.setNumThreads(1)
-    stop = stop_on_signals()
-    try:
-        service = build()
-        serve(service, cfg, stop)
-    except ProcmemError as exc:
-        log.error("%s", exc)
-        print(f"procmem: error: {exc}", file=__import__("sys").stderr)
-        return 1
-    return 0
