@@ -79,7 +79,7 @@ def test_bad_input_is_one_line_and_leaves_no_file(tmp_path: Path) -> None:
         ("--scenario", "random", "--out", str(tmp_path / "missing" / "x.mcap")),
     ):
         r = sim(*args)
-        assert r.returncode == 1 and r.stderr.count("\n") == 1 and r.stderr.startswith("procmem: error:")
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and r.stderr.startswith("procmem: error:")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -112,4 +112,4 @@ def test_contact_sheet_and_benchmark_run(tmp_path: Path) -> None:
     )
     assert r.returncode == 0, r.stderr
     assert re.match(r"320x240: raster [\d.]+ ms = \d+ fps \(cpu [\d.]+ ms\)", r.stdout)
-    assert sim("--contact-sheet", str(tmp_path / "missing" / "s.png")).returncode == 1
+    assert sim("--contact-sheet", str(tmp_path / "missing" / "s.png")).returncode == 2

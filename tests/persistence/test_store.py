@@ -122,5 +122,5 @@ def test_export_import_round_trip_through_the_cli(tmp_path: Path) -> None:
         ("export", "--db", str(tmp_path / "no")),
     ):
         done = subprocess.run(procmem_cmd("memory", *args), capture_output=True, text=True)
-        assert done.returncode == 1
+        assert done.returncode == 2
         assert done.stderr.startswith("procmem: error:") and len(done.stderr.strip().splitlines()) == 1
