@@ -181,7 +181,7 @@ def test_bad_input_gives_one_line(tmp_path: Path) -> None:
         capture_output=True,
         text=True,
     )
-    assert r.returncode == 1 and r.stderr == f"procmem: error: {bad}: not an MCAP file\n"
+    assert r.returncode == 2 and r.stderr == f"procmem: error: {bad}: not an MCAP file\n"
     assert not (tmp_path / "o.mcap").exists()
 
 

@@ -198,7 +198,7 @@ def test_bad_arguments_give_one_line_and_no_file(
 ) -> None:
     out = tmp_path / "out.mcap"
     r = procmem("import", "rosbag2", str(bag.path), "-o", str(out), *args)
-    assert r.returncode == 1 and r.stdout == ""
+    assert r.returncode == 2 and r.stdout == ""
     assert len(r.stderr.splitlines()) == 1 and message in r.stderr, r.stderr
     assert list(tmp_path.iterdir()) == []
 
@@ -214,11 +214,11 @@ def test_damaged_bags_are_read_up_to_the_damage_or_refused(bag: bags.Bag, tmp_pa
     flipped = tmp_path / "flipped.mcap"
     flipped.write_bytes(data[:4000] + bytes(b ^ 0xFF for b in data[4000:4100]) + data[4100:])
     r = procmem("import", "rosbag2", str(flipped), "-o", str(tmp_path / "x.mcap"), *RAW)
-    assert r.returncode == 1 and "corrupt MCAP file" in r.stderr and len(r.stderr.splitlines()) == 1
+    assert r.returncode == 2 and "corrupt MCAP file" in r.stderr and len(r.stderr.splitlines()) == 1
     not_mcap = tmp_path / "notes.mcap"
     not_mcap.write_text("hello")
     r = procmem("import", "rosbag2", str(not_mcap), "-o", str(tmp_path / "y.mcap"), *RAW)
-    assert r.returncode == 1 and r.stderr.strip() == f"procmem: error: {not_mcap}: not an MCAP file"
+    assert r.returncode == 2 and r.stderr.strip() == f"procmem: error: {not_mcap}: not an MCAP file"
     assert not (tmp_path / "x.mcap").exists() and not (tmp_path / "y.mcap").exists()
 
 
@@ -233,4 +233,4 @@ def test_a_rosbag2_folder_reads_its_split_files_in_order(bag: bags.Bag, tmp_path
     sqlite.mkdir()
     (sqlite / "old_0.db3").write_bytes(b"SQLite format 3\0")
     r = procmem("import", "rosbag2", str(sqlite), "-o", str(tmp_path / "g.mcap"), *RAW)
-    assert r.returncode == 1 and "convert it with 'ros2 bag convert' to mcap" in r.stderr
+    assert r.returncode == 2 and "convert it with 'ros2 bag convert' to mcap" in r.stderr

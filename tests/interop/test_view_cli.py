@@ -23,4 +23,4 @@ def test_a_port_in_use_is_one_line() -> None:
 
 def test_a_port_out_of_range_is_one_line() -> None:
     r = subprocess.run(procmem_cmd("view", "--port", "70000"), capture_output=True, text=True, timeout=60)
-    assert r.returncode == 1 and r.stderr == "procmem: error: invalid --port 70000: must be 0-65535\n"
+    assert r.returncode == 2 and r.stderr == "procmem: error: invalid --port 70000: must be 0-65535\n"

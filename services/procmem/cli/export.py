@@ -49,12 +49,12 @@ def register(sub: Any) -> None:
 
 
 def run_layout(args: argparse.Namespace) -> int:
+    from procmem import settings
     from procmem.errors import ConfigError
     from procmem.interop.layout import layout_json
-    from procmem.wire import keys
 
     try:
-        args.out.write_text(layout_json(keys.resolve_namespace(args.namespace)))
+        args.out.write_text(layout_json(settings.namespace(args.namespace)))
     except OSError as exc:
         raise ConfigError("--out", str(args.out), exc.strerror or "cannot write") from None
     print(f"wrote {args.out}")

@@ -197,13 +197,9 @@ def teach_and_recognise(
 
 def _procedures_known(bus: Bus) -> int:
     """How many procedures the memory holds before the demo (0 if it does not answer)."""
-    session = bus.session
-    assert session is not None
-    for reply in session.get(keys.memory_key(bus.cfg.namespace, "stats"), timeout=MEMORY_QUERY_S):
-        if reply.ok is not None:
-            stats = codec.decode(reply.ok.payload.to_bytes(), str(reply.ok.encoding))
-            if isinstance(stats, MemoryStats):
-                return stats.procedures
+    for stats in bus.query(keys.memory_key(bus.cfg.namespace, "stats"), timeout_s=MEMORY_QUERY_S):
+        if isinstance(stats, MemoryStats):
+            return stats.procedures
     return 0
 
 
