@@ -37,12 +37,15 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import cv2
+
     from procmem.bus import bus_config_from_args, stop_on_signals
     from procmem.errors import ConfigError
     from procmem.interop.view import Server, view
 
     if not 0 <= args.port <= 65535:
         raise ConfigError("--port", args.port, "must be 0-65535")
+    cv2.setNumThreads(1)  # a long-running process beside the pipeline's, on shared cores
     cfg = bus_config_from_args(args)
     stop = stop_on_signals()
 

@@ -52,7 +52,13 @@ class TwinWriter:
 
 
 def export_foxglove(src: str | Path, out: str | Path) -> collections.Counter[str]:
-    """Write ``src`` with its Foxglove twins to ``out``; returns the twins written per topic."""
+    """Write ``src`` with its Foxglove twins to ``out``; returns the twins written per topic.
+
+    Two passes: the originals first, then the twins, so that each chunk holds consecutive frames
+    of one kind. Interleaved, a frame's previous one of the same kind lies beyond zstd's match
+    window and the file came out 2x larger than the two kinds written apart (docs/foxglove.md).
+    MCAP readers order by log time through the index, so file order does not matter to them.
+    """
     twin = TwinWriter()
     with open_recording(src) as rec, finished_output(out) as writer:
         for m in rec.messages():
@@ -73,6 +79,8 @@ def export_foxglove(src: str | Path, out: str | Path) -> collections.Counter[str
                 publish_time_ns=m.publish_time_ns,
                 sequence=m.sequence,
             )
+        writer.flush()  # the twins start a chunk of their own
+        for m in rec.messages():
             try:
                 twin(writer, m.key, m.payload, m.encoding, m.log_time_ns)
             except SchemaError:

@@ -32,7 +32,7 @@ def rgb8(frame: Frame) -> bytes:
     """The frame's colour as rgb8 bytes (bgr8 frames are converted)."""
     colour, _ = frame_arrays(frame)
     return (
-        frame.color if frame.color_encoding == "rgb8" else np.ascontiguousarray(colour[..., ::-1]).tobytes()
+        frame.color if frame.color_encoding == "rgb8" else cv2.cvtColor(colour, cv2.COLOR_BGR2RGB).tobytes()
     )
 
 
