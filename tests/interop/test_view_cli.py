@@ -1,4 +1,4 @@
-"""``procmem view``'s bad input: a port in use or out of range is one line and exit code 1."""
+"""``procmem view``'s bad input: a port in use (exit 1, a runtime failure) or out of range (exit 2), one line."""
 
 from __future__ import annotations
 
