@@ -1,4 +1,5 @@
-"""``procmem eval memory`` on tiny synthetic files in the CAD-120 and CaptainCook4D layouts."""
+"""``procmem eval memory`` (and ``procmem memory tune``) on tiny synthetic files in the CAD-120,
+CaptainCook4D and episodes layouts."""
 
 from __future__ import annotations
 
@@ -7,7 +8,11 @@ import subprocess
 from pathlib import Path
 from typing import Any
 
-from procmem.cli.eval_memory import Episode, load_cad120, load_captaincook4d, naive_bayes, prefix_vote
+import numpy as np
+
+from procmem.cli.eval_memory import load_cad120, load_captaincook4d
+from procmem.core.memory_eval import Episode, auroc, naive_bayes, prefix_vote
+from procmem.core.tune import corrupt
 from tests.conftest import procmem_cmd
 
 # (activity, video, objects, segments (sub-activity, affordance per object))
@@ -62,7 +67,7 @@ def write_cc4d(root: Path) -> None:
 
 def run_eval(*args: str) -> dict[str, Any]:
     done = subprocess.run(
-        procmem_cmd("eval", "memory", "--json", *args), capture_output=True, text=True, timeout=60
+        procmem_cmd("eval", "memory", "--json", *args), capture_output=True, text=True, timeout=120
     )
     assert done.returncode == 0, done.stderr
     return dict(json.loads(done.stdout))
@@ -76,9 +81,20 @@ def test_cad120_parser_and_eval(tmp_path: Path) -> None:
     medicine = next(e for e in episodes if e.task == "taking_medicine")
     assert medicine.executions[-1] == ("none", "eating") and medicine.group == "subject1"
     report = run_eval("--dataset", "cad120", "--data", str(tmp_path))
-    assert (report["episodes"], report["tasks"], report["folds"]) == (4, 2, 2)
-    for method in ("memory_seed", "memory_ordered", "naive_bayes", "prefix_vote"):
+    assert (report["episodes"], report["tasks"], len(report["folds"])) == (4, 2, 2)
+    for method in ("memory_seed", "memory_tuned", "naive_bayes", "prefix_vote"):
         assert report["accuracy"][method] == [1.0] * 5, method
+    assert set(report["noise"]) == {"0.1", "0.2"}
+    assert {f["fold"] for f in report["folds"]} == {"subject1", "subject3"}
+    assert set(report["folds"][0]["params"]) == {
+        "episodes",
+        "mode",
+        "alpha_f3",
+        "horizon",
+        "vote",
+        "rho_f2_recall",
+        "threshold",
+    }
 
 
 def test_captaincook4d_parser_folds_and_eval(tmp_path: Path) -> None:
@@ -86,8 +102,9 @@ def test_captaincook4d_parser_folds_and_eval(tmp_path: Path) -> None:
     episodes = load_captaincook4d(tmp_path)
     assert len(episodes) == 16 and {e.group for e in episodes} == {f"fold{i}" for i in range(4)}
     assert episodes[0].executions == [("Boil the water", "boil"), ("Pour it on the tea bag", "pour")]
-    report = run_eval("--dataset", "captaincook4d", "--data", str(tmp_path))
-    assert report["accuracy"]["memory_ordered"] == [1.0] * 5 and report["episodes"] == 16
+    report = run_eval("--dataset", "captaincook4d", "--data", str(tmp_path), "--noise", "")
+    assert report["accuracy"]["memory_tuned"] == [1.0] * 5 and report["episodes"] == 16
+    assert report["noise"] == {}
 
 
 def test_baselines() -> None:
@@ -103,12 +120,102 @@ def test_baselines() -> None:
 
 
 def test_errors_are_one_line(tmp_path: Path) -> None:
-    for args in (("--data", str(tmp_path / "none")), ("--data", str(tmp_path))):
+    (tmp_path / "junk.json").write_text("{not json")
+    (tmp_path / "list.json").write_text('[{"task": "t"}]')
+    for args in (
+        ("--dataset", "cad120", "--data", str(tmp_path / "none")),
+        ("--dataset", "cad120", "--data", str(tmp_path)),
+        ("--dataset", "episodes", "--data", str(tmp_path / "junk.json")),
+        ("--dataset", "episodes", "--data", str(tmp_path / "list.json")),
+        ("--dataset", "episodes", "--data", str(tmp_path / "none.json")),
+        ("--dataset", "cad120", "--data", str(tmp_path), "--noise", "x"),
+        ("--dataset", "cad120", "--data", str(tmp_path), "--noise", "1.5"),
+    ):
         done = subprocess.run(
-            procmem_cmd("eval", "memory", "--dataset", "cad120", *args),
+            procmem_cmd("eval", "memory", *args),
             capture_output=True,
             text=True,
             timeout=60,
         )
         assert done.returncode == 2
         assert done.stderr.startswith("procmem: error:") and len(done.stderr.strip().splitlines()) == 1
+
+
+TASKS = {
+    "tea": ["boil", "pour", "steep"],
+    "eggs": ["boil", "peel"],
+    "soup": ["boil", "stir"],
+    "toast": ["slice", "toast"],
+}
+
+
+def write_episodes(path: Path, groups: bool = True) -> None:
+    """Four tasks, three of which start alike (a pot is boiled), 9 episodes each in 3 groups."""
+    items = []
+    for i in range(9):
+        for task, steps in TASKS.items():
+            item: dict[str, Any] = {
+                "task": task,
+                "executions": [[task if s != "boil" else "pot", s] for s in steps],
+            }
+            if groups:
+                item["group"] = f"g{i % 3}"
+            items.append(item)
+    path.write_text(json.dumps(items))
+
+
+def test_episodes_file_online_and_open_set(tmp_path: Path) -> None:
+    data = tmp_path / "episodes.json"
+    write_episodes(data)
+    report = run_eval("--dataset", "episodes", "--data", str(data))
+    assert (
+        report["tasks"] == 4
+        and len(report["folds"]) == 3
+        and report["accuracy"]["memory_tuned"][1:] == [1.0] * 4
+    )
+    out = tmp_path / "curves"
+    online = run_eval(
+        "--dataset", "episodes", "--data", str(data), "--online", "--out", str(out), "--seed", "3"
+    )
+    assert online["episodes_learned"] == list(range(1, 25)) and online["seed"] == 3
+    assert json.loads((out / "memory-online-episodes.json").read_text()) == online
+    assert (out / "memory-online-episodes.png").read_bytes()[:4] == b"\x89PNG"
+    curve = online["accuracy"]["memory_tuned"]
+    assert curve[0] < 0.5 < 0.8 < curve[-1]  # one episode knows one task; k = 1 stays ambiguous
+    opened = run_eval("--dataset", "episodes", "--data", str(data), "--open-set")
+    assert opened["cues"] == {"unknown": 36, "known": 108}
+    assert opened["auroc"]["whole"] == 1.0 and opened["accuracy"]["whole"] == 1.0
+    write_episodes(data, groups=False)
+    assert run_eval("--dataset", "episodes", "--data", str(data), "--noise", "")["episodes"] == 36
+
+
+def test_memory_tune_writes_params(tmp_path: Path) -> None:
+    data, params = tmp_path / "episodes.json", tmp_path / "params.json"
+    write_episodes(data)
+    done = subprocess.run(
+        procmem_cmd("memory", "tune", "--dataset", "episodes", "--data", str(data), "-o", str(params)),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    from procmem.memory import ProceduralMemory, tune
+
+    written = json.loads(params.read_text())
+    episodes = json.loads(data.read_text())
+    assert written == tune([e["executions"] for e in episodes], [e["task"] for e in episodes])
+    ProceduralMemory(**written)
+
+
+def test_noise_and_auroc() -> None:
+    rng = np.random.default_rng(0)
+    seq = [("a", "x")] * 1000
+    noisy = corrupt(seq, 0.2, rng, ["a", "b"], ["x", "y"])
+    assert 150 < sum(p != ("a", "x") for p in noisy) < 250 and set(noisy) <= {
+        ("a", "x"),
+        ("a", "y"),
+        ("b", "x"),
+        ("b", "y"),
+    }
+    assert corrupt(seq, 0.5, rng, ["a"], ["x"]) == seq  # no wrong execution to draw
+    assert auroc([0.9, 0.8], [0.1, 0.2]) == 1.0 and auroc([0.5], [0.5]) == 0.5 and auroc([0.1], [0.9]) == 0.0

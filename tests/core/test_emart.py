@@ -153,3 +153,135 @@ def test_save_load_round_trip(paper: ProceduralMemory, tmp_path) -> None:  # typ
 def test_empty_demonstration_is_refused() -> None:
     with pytest.raises(ValueError, match="empty"):
         ProceduralMemory().learn([])
+
+
+def test_f2_lookup_equals_the_resonance_search() -> None:
+    """Vigilance 1 keeps every F2 node its exact code: the lookup picks the node the search would.
+
+    A vigilance a hair below 1 admits exactly the same resonances but runs the search.
+    """
+    rng = np.random.default_rng(3)
+    seqs = [
+        [(f"o{rng.integers(6)}", f"a{rng.integers(3)}") for _ in range(rng.integers(1, 7))] for _ in range(40)
+    ]
+    fast, search = ProceduralMemory(), ProceduralMemory(rho_f2=(1 - 1e-9, 1 - 1e-9))
+    for i, seq in enumerate(seqs):
+        assert fast.learn(seq, f"t{i % 5}") == search.learn(seq, f"t{i % 5}")
+    for a, b in zip(
+        fast.f2_.weights_ + fast.f3_.weights_, search.f2_.weights_ + search.f3_.weights_, strict=True
+    ):
+        np.testing.assert_array_equal(a, b)
+    cue = [*seqs[0][:2], ("o1", "a9"), ("o5", "a0")]
+    assert fast.cue_nodes(cue) == search.cue_nodes(cue)
+    assert fast.recognize(cue) == search.recognize(cue)
+
+
+def test_prefix_mode_is_order_aware_and_length_neutral() -> None:
+    """The cue meets each procedure's first steps; a long procedure is not punished for its length."""
+    short = [("a", "x"), ("b", "x")]
+    long = [("a", "x"), ("c", "x"), ("d", "x"), ("e", "x"), ("f", "x"), ("g", "x")]
+    ends = [("c", "x"), ("d", "x"), ("a", "x")]
+    mem = ProceduralMemory(mode="prefix", alpha_f3=10.0)
+    for seq, name in ((short, "short"), (long, "long"), (ends, "ends")):
+        mem.learn(seq, name)
+    first = mem.recognize([("a", "x")])
+    assert [c.name for c in first] == ["short", "long"]  # "ends" has a at step 3: not a prefix
+    assert first[0].activation == first[1].activation and first[0].match == 1.0
+    assert mem.recognize(long[:2])[0].name == "long"
+    seed = ProceduralMemory()
+    for seq, name in ((short, "short"), (long, "long"), (ends, "ends")):
+        seed.learn(seq, name)
+    # mode A: the long procedure comes last (length), the one ending with the cue before it (order)
+    assert [c.name for c in seed.recognize([("a", "x")])] == ["short", "ends", "long"]
+
+
+def test_horizon_prefers_a_procedure_that_ends_with_the_cue() -> None:
+    done = [("a", "x"), ("b", "x")]
+    more = [("a", "x"), ("b", "x"), ("c", "x")]
+    for horizon, best in ((0, "more"), (1, "done")):
+        mem = ProceduralMemory(mode="prefix", horizon=horizon)
+        mem.learn(more, "more")
+        mem.learn(done, "done")
+        assert mem.recognize(done)[0].name == best  # horizon 0: a tie, the lower index
+
+
+def test_pooled_readout_votes_by_name() -> None:
+    """One close procedure of "stir" against three demonstrations of "pour" sharing the prefix."""
+    stir = [("cup", "grasp"), ("spoon", "move")]
+    pours = [[("cup", "grasp"), ("cup", "move"), ("cup", "tilt")], [("cup", "grasp"), ("cup", "tilt")]]
+    for vote, best in ((None, "stir"), (10.0, "pour")):
+        mem = ProceduralMemory(mode="prefix", alpha_f3=10.0, vote=vote)
+        mem.learn(stir, "stir")
+        for seq in (pours[0], pours[0], pours[1]):
+            mem.learn(seq, "pour")
+        assert mem.predict([[("cup", "grasp")]]) == [best]
+    assert mem.demonstrations_ == [1, 2, 1]
+    ranked = mem.recognize([("cup", "grasp")])
+    assert [c.name for c in ranked] == ["pour", "pour", "stir"]  # the best-supported name's nodes first
+    sharp = ProceduralMemory(mode="prefix", alpha_f3=10.0, vote=1000.0)
+    sharp.learn(stir, "stir")
+    sharp.learn(pours[0], "pour")
+    sharp.learn(pours[0], "pour")
+    assert sharp.predict([[("cup", "grasp"), ("spoon", "move")]]) == ["stir"]  # a near tie is not a tie
+
+
+def test_pooled_learning_keeps_names_and_steps_apart() -> None:
+    """With vote: identical sequences of two names are two nodes, and a shorter same-name episode
+    that ends like a stored one no longer erases its first steps (the paper's learning does)."""
+    seq = [("box", "reach"), ("box", "move"), ("box", "place")]
+    for vote, nodes in ((None, 1), (3.0, 2)):
+        mem = ProceduralMemory(vote=vote)
+        mem.learn(seq, "stack")
+        mem.learn(seq, "unstack")
+        assert mem.n_procedures == nodes
+    seed, pooled = ProceduralMemory(), ProceduralMemory(vote=3.0)
+    for mem in (seed, pooled):
+        mem.learn(seq, "arrange")
+        mem.learn(seq[1:], "arrange")
+    assert seed.n_procedures == 1 and seed.recall(0) == seq[1:]
+    assert pooled.n_procedures == 2 and pooled.recall(0) == seq
+
+
+def test_set_params_changes_recall_not_learning() -> None:
+    data = [([("a", "x"), ("b", "x")], "ab"), ([("b", "x"), ("a", "x")], "ba"), ([("a", "x")], "ab")]
+    later = ProceduralMemory(vote=10.0)
+    for seq, name in data:
+        later.learn(seq, name)
+    later.set_params(mode="prefix", horizon=1, vote=3.0, threshold=0.5)
+    fresh = ProceduralMemory(mode="prefix", horizon=1, vote=3.0, threshold=0.5)
+    for seq, name in data:
+        fresh.learn(seq, name)
+    cue = [("a", "x"), ("b", "x")]
+    assert later.recognize(cue) == fresh.recognize(cue) and later.get_params() == fresh.get_params()
+    for bad in ({"tau": 0.2}, {"vote": None}, {"nonsense": 1}):
+        with pytest.raises(ValueError):
+            later.set_params(**bad)
+    with pytest.raises(ValueError, match="mode"):
+        later.set_params(mode="sideways")
+    assert later.mode == "prefix"  # a refused change leaves the memory as it was
+    assert ProceduralMemory().set_params(tau=0.2).tau == 0.2  # before learning anything goes
+
+
+def test_familiarity_and_known() -> None:
+    mem = ProceduralMemory(mode="prefix", threshold=0.8)
+    mem.learn([("cup", "grasp"), ("cup", "move"), ("cup", "tilt")], "pour")
+    assert mem.familiarity([("cup", "grasp"), ("cup", "move")]) == 1.0 and mem.known([("cup", "grasp")])
+    half = mem.familiarity([("cup", "grasp"), ("bread", "move")])  # a label never seen: half the cue
+    assert half == 0.5 and not mem.known([("cup", "grasp"), ("bread", "move")])
+    assert mem.familiarity([("cup", "tilt"), ("cup", "grasp")]) < 1.0  # known steps, wrong order
+    assert mem.familiarity([]) == 0.0 and not mem.known([])
+    assert not ProceduralMemory().known([("cup", "grasp")])  # nothing learned: no candidate
+    with pytest.raises(ValueError, match="threshold"):
+        ProceduralMemory(threshold=1.5)
+
+
+def test_consolidate_keeps_episodes_when_asked() -> None:
+    """``episodes``: every demonstration is its own procedure (what tune measures), no re-encoding."""
+    good = [("pot", "grasp"), ("pot", "move"), ("pot", "tilt")]
+    other = [("pot", "grasp"), ("pot", "tilt")]
+    mem = ProceduralMemory(episodes=True, vote=3.0)
+    assert mem.consolidate([good], "water") == 0
+    assert mem.consolidate([good, other], "water") == 1
+    assert mem.consolidate([good, other, good], "water") == 0
+    assert (mem.n_procedures, mem.demonstrations_) == (2, [2, 1])
+    assert [mem.recall(j) for j in range(2)] == [good, other]

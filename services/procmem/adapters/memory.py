@@ -5,11 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from procmem.core.emart import Mode, ProceduralMemory
+from procmem.core.emart import ProceduralMemory
 from procmem.wire import messages
 
 Pair = tuple[str, str]
-MODES: tuple[Mode, ...] = ("seed", "ordered")
+MODES: tuple[messages.RecallMode, ...] = ("seed", "ordered")
 QUERIES = "procedures, procedure/<id>, recall?cue=..., stats"
 
 
@@ -21,10 +21,10 @@ class Query:
     procedure: str = ""
     """The id asked for, as written (digits)."""
     cue: list[Pair] = field(default_factory=list)
-    mode: Mode = "seed"
+    mode: messages.RecallMode = "seed"
 
 
-def parse_query(path: str, parameters: str, mode: Mode) -> Query | messages.ReplyError:
+def parse_query(path: str, parameters: str, mode: messages.RecallMode) -> Query | messages.ReplyError:
     """``path`` relative to ``memory/``; ``parameters`` ``k=v`` joined by ``;`` or ``&``; ``mode``
     is the recall mode when the query names none."""
     args = dict(p.partition("=")[::2] for p in parameters.replace("&", ";").split(";") if p)
@@ -40,7 +40,7 @@ def parse_query(path: str, parameters: str, mode: Mode) -> Query | messages.Repl
     return messages.ReplyError(error=f"unknown memory query {path!r}: use {QUERIES}")
 
 
-def _recall(args: dict[str, str], default: Mode) -> Query | messages.ReplyError:
+def _recall(args: dict[str, str], default: messages.RecallMode) -> Query | messages.ReplyError:
     if "cue" not in args:
         return messages.ReplyError(error="recall needs cue=object:action,object:action,...")
     mode = args.get("mode", default)
@@ -56,7 +56,7 @@ def _recall(args: dict[str, str], default: Mode) -> Query | messages.ReplyError:
 
 
 def task_recognition(
-    memory: ProceduralMemory, cue: list[Pair], *, seq: int, stamp_ns: int, mode: Mode, top: int
+    memory: ProceduralMemory, cue: list[Pair], *, seq: int, stamp_ns: int, mode: messages.RecallMode, top: int
 ) -> messages.TaskRecognition:
     """Rank the procedures against ``cue``; the best one's full and remaining sequences."""
     found = memory.recognize(cue, mode=mode, top=top)

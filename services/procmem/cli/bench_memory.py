@@ -3,18 +3,23 @@
 Examples::
 
     procmem bench memory
+    procmem bench memory --mode prefix --vote 10
     procmem bench memory --json --sizes 10,100,1000 --queries 100
 
-Random procedures of 3-8 executions over a vocabulary of ``--objects`` objects and the 5 actions
-(seeded, so every run measures the same memories). At each size: the median and 95th-percentile
-time of ``recognize`` for a 3-execution prefix cue of a stored procedure (top 5 candidates, as the
-service publishes), and of ``learn`` for a new procedure. The memories are built incrementally.
+Random procedures of 3-8 executions over a vocabulary of ``--objects`` objects and the 5 actions,
+each named after one of ``--tasks`` tasks (seeded, so every run measures the same memories). At
+each size: the median and 95th-percentile time of ``recognize`` for a 3-execution prefix cue of a
+stored procedure (top 5 candidates, as the service publishes), and of ``learn`` for a new
+procedure. The memories are built incrementally.
 """
 
 from __future__ import annotations
 
 import argparse
 from typing import Any
+
+MODES = ("seed", "ordered", "prefix")
+"""procmem.core.emart.MODES, spelled out: building the parser imports no numpy."""
 
 
 def register(sub: Any) -> None:
@@ -28,7 +33,9 @@ def register(sub: Any) -> None:
     p.add_argument("--queries", type=int, default=200, help="recognitions timed per size")
     p.add_argument("--learns", type=int, default=50, help="learns timed per size")
     p.add_argument("--objects", type=int, default=40, help="object vocabulary size")
-    p.add_argument("--mode", choices=("seed", "ordered"), default="seed", help="recall mode")
+    p.add_argument("--tasks", type=int, default=100, help="task names the procedures are dealt into")
+    p.add_argument("--mode", choices=MODES, default="seed", help="recall mode")
+    p.add_argument("--vote", type=float, help="pooled readout by name with this exponent (default: none)")
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=run)
@@ -48,8 +55,10 @@ def run(args: argparse.Namespace) -> int:
         sizes = sorted(int(s) for s in args.sizes.split(","))
     except ValueError:
         raise ConfigError("--sizes", args.sizes, "use comma-separated integers") from None
-    if not sizes or sizes[0] < 1 or args.queries < 1 or args.learns < 1:
-        raise ConfigError("--sizes/--queries/--learns", args.sizes, "use positive numbers")
+    if not sizes or sizes[0] < 1 or min(args.queries, args.learns, args.tasks) < 1:
+        raise ConfigError("--sizes/--queries/--learns/--tasks", args.sizes, "use positive numbers")
+    if args.vote is not None and args.vote < 0:
+        raise ConfigError("--vote", args.vote, "must be >= 0")
     rng = np.random.default_rng(args.seed)
     objects = [f"object{i}" for i in range(args.objects)]
 
@@ -57,13 +66,13 @@ def run(args: argparse.Namespace) -> int:
         n = int(rng.integers(3, 9))
         return [(objects[rng.integers(len(objects))], ACTIONS[rng.integers(len(ACTIONS))]) for _ in range(n)]
 
-    mem = ProceduralMemory(mode=args.mode)
+    mem = ProceduralMemory(mode=args.mode, vote=args.vote)
     stored: list[list[tuple[str, str]]] = []
     rows = []
     for size in sizes:
         while len(stored) < size:
             stored.append(procedure())
-            mem.learn(stored[-1], f"p{len(stored)}")
+            mem.learn(stored[-1], f"task{len(stored) % args.tasks}")
         cues = [stored[rng.integers(len(stored))][:3] for _ in range(args.queries)]
         rec = []
         for cue in cues:
@@ -74,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         for _ in range(args.learns):
             seq = procedure()
             t0 = time.perf_counter()
-            mem.learn(seq)
+            mem.learn(seq, f"task{len(stored) % args.tasks}")
             learn.append(time.perf_counter() - t0)
             stored.append(seq)
         rows.append(
@@ -88,9 +97,17 @@ def run(args: argparse.Namespace) -> int:
             }
         )
     if args.json:
-        print(json.dumps({"mode": args.mode, "objects": args.objects, "rows": rows}, indent=1))
+        print(
+            json.dumps(
+                {"mode": args.mode, "vote": args.vote, "objects": args.objects, "rows": rows}, indent=1
+            )
+        )
         return 0
-    print(f"mode {args.mode}, {args.objects} objects x {len(ACTIONS)} actions, 3-8 executions each")
+    vote = "single best" if args.vote is None else f"vote {args.vote:g}"
+    print(
+        f"mode {args.mode}, {vote}, {args.objects} objects x {len(ACTIONS)} actions, 3-8 executions each, "
+        f"{args.tasks} tasks"
+    )
     print(
         f"{'procedures':>10} {'F2 nodes':>8} {'recognize ms':>13} {'(p95)':>7} {'learn ms':>9} {'(p95)':>7}"
     )

@@ -4,19 +4,28 @@ Examples::
 
     procmem eval memory --dataset cad120 --data ../shared/data/cad120-labels
     procmem eval memory --dataset captaincook4d --data ../shared/data/captaincook4d --json
+    procmem eval memory --dataset cad120 --data ../shared/data/cad120-labels --online --out docs
+    procmem eval memory --dataset cad120 --data ../shared/data/cad120-labels --open-set
+    procmem eval memory --dataset episodes --data my-episodes.json
 
 Episodes are built from the annotations, never from video. CAD-120: one episode per video, the
 activity is the task, an execution is (the object whose affordance is not ``stationary``, the
 sub-activity); ``null`` segments are skipped; folds leave one subject out. CaptainCook4D: one
 episode per recording, the recipe is the task, each step one execution (action = the verb before
 the first ``-`` of the step description, object = the rest); folds: the recordings of each recipe,
-in id order, dealt round-robin into 4 folds (the data has no split files).
+in id order, dealt round-robin into 4 folds (the data has no split files). ``episodes``: a JSON
+list of {"task": ..., "executions": [[object, action], ...], "group": ...}; without "group" the
+episodes of each task are dealt round-robin into 4 folds.
 
-Per fold the memory learns every training episode (one F3 node per distinct sequence, named by
-its task) and is cued with the first k = 1..5 executions of each test episode (the whole episode
-if shorter). Scored: the best candidate's name, for both recall modes, against two baselines
-computed in the same run: bag-of-executions naive Bayes (Laplace smoothing) and a
-longest-matching-prefix vote. No answer counts as wrong.
+Nested cross-validation: in every fold ``procmem.memory.tune`` chooses the memory's settings on the
+training episodes only (printed per fold); the memory learns them and is cued with the first
+k = 1..5 executions of each test episode (the whole episode if shorter). Scored: the best
+candidate's name, for the paper's settings and the tuned ones, against two baselines computed in
+the same run: bag-of-executions naive Bayes (Laplace smoothing) and a longest-matching-prefix vote.
+No answer counts as wrong. ``--noise`` repeats the test with that share of the cue executions
+replaced by random wrong ones (seeded). ``--online`` learns each fold's training episodes one at a
+time in a seeded random order and writes the learning curve (PNG and JSON); ``--open-set`` also
+leaves each task out of training in turn: its episodes must come out unknown.
 """
 
 from __future__ import annotations
@@ -24,37 +33,56 @@ from __future__ import annotations
 import argparse
 import collections
 import csv
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from procmem.core.memory_eval import Episode
 
 Pair = tuple[str, str]
-KS = (1, 2, 3, 4, 5)
-FOLDS_CC4D = 4
-
-
-@dataclass(frozen=True, slots=True)
-class Episode:
-    task: str
-    group: str
-    executions: list[Pair]
+FOLDS = 4
+"""Folds of data without subjects: each task's episodes, in order, dealt round-robin."""
+DATASETS = ("cad120", "captaincook4d", "episodes")
 
 
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "memory",
-        help="task accuracy from the first k executions (CAD-120, CaptainCook4D)",
+        help="task accuracy from the first k executions, nested (CAD-120, CaptainCook4D, your episodes)",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--dataset", choices=("cad120", "captaincook4d"), required=True)
-    p.add_argument("--data", required=True, help="the dataset's annotation directory")
-    p.add_argument(
-        "--alpha-f3", type=float, default=0.1, help="F3 choice parameter (default 0.1, emart-spec section 4)"
-    )
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_dataset_args(p)
+    what = p.add_mutually_exclusive_group()
+    what.add_argument("--online", action="store_true", help="learning curve, one episode at a time")
+    what.add_argument("--open-set", action="store_true", help="leave each task out: it must come out unknown")
+    what.add_argument("--ablation", action="store_true", help="nested accuracy with each mechanism alone")
+    p.add_argument("--noise", default="0.1,0.2", help="shares of wrong cue executions (default 0.1,0.2)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the noise and the online order")
+    p.add_argument("--out", default=".", help="--online: folder for memory-online-<dataset>.png/.json")
+    p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     p.set_defaults(func=run)
+
+
+def add_dataset_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--dataset", choices=DATASETS, required=True)
+    p.add_argument("--data", required=True, help="the dataset's annotation directory (episodes: a JSON file)")
+
+
+def load(dataset: str, data: str) -> list[Episode]:
+    """The episodes of ``--dataset``/``--data``; ConfigError unless they make two or more folds."""
+    from procmem.errors import ConfigError
+
+    root = Path(data)
+    if dataset == "episodes":
+        episodes = load_episodes(root)
+    elif not root.is_dir():
+        raise ConfigError("--data", data, "not a directory")
+    else:
+        episodes = load_cad120(root) if dataset == "cad120" else load_captaincook4d(root)
+    if len({e.group for e in episodes}) < 2:
+        raise ConfigError("--data", data, f"found no {dataset} episodes in two or more folds")
+    return episodes
 
 
 def _rows(path: Path) -> list[list[str]]:
@@ -69,6 +97,8 @@ def _rows(path: Path) -> list[list[str]]:
 
 def load_cad120(root: Path) -> list[Episode]:
     """``Subject*_annotations/<activity>/{activityLabel,labeling}.txt`` -> one episode per video."""
+    from procmem.core.memory_eval import Episode
+
     episodes = []
     for folder in sorted(root.glob("Subject*_annotations/*/")):
         objects: dict[str, tuple[str, list[str]]] = {}
@@ -98,124 +128,180 @@ def load_captaincook4d(root: Path) -> list[Episode]:
     recordings = sorted(
         _rows(csvs / "recording_id_step_idx.csv")[1:], key=lambda r: tuple(int(x) for x in r[0].split("_"))
     )
+    found = [
+        (names.get(activity, activity), [execution(s.strip()) for s in step_list.split(",") if s.strip()])
+        for _rec, activity, step_list in recordings
+    ]
+    return _dealt([(task, execs) for task, execs in found if execs])
+
+
+def load_episodes(path: Path) -> list[Episode]:
+    """A JSON list of {"task", "executions": [[object, action], ...], "group" (optional)}."""
+    import json
+
+    from procmem.core.memory_eval import Episode
+    from procmem.errors import ConfigError
+
+    try:
+        found = [
+            (str(d["task"]), [(str(o), str(a)) for o, a in d["executions"]], d.get("group"))
+            for d in json.loads(path.read_text())
+        ]
+    except OSError as exc:
+        raise ConfigError("--data", str(path), f"cannot read ({exc.strerror})") from None
+    except (ValueError, TypeError, KeyError, AttributeError) as exc:
+        raise ConfigError("--data", str(path), f"not a JSON list of episodes ({exc!r})") from None
+    found = [f for f in found if f[1]]
+    if all(group is None for _, _, group in found):
+        return _dealt([(task, execs) for task, execs, _ in found])
+    return [Episode(task, str(group), execs) for task, execs, group in found]
+
+
+def _dealt(episodes: list[tuple[str, list[Pair]]]) -> list[Episode]:
+    from procmem.core.memory_eval import Episode
+
     seen: collections.Counter[str] = collections.Counter()
-    episodes = []
-    for _rec, activity, step_list in recordings:
-        fold = seen[activity] % FOLDS_CC4D
-        seen[activity] += 1
-        execs = [execution(s.strip()) for s in step_list.split(",") if s.strip()]
-        if execs:
-            episodes.append(Episode(names.get(activity, activity), f"fold{fold}", execs))
-    return episodes
+    out = []
+    for task, execs in episodes:
+        out.append(Episode(task, f"fold{seen[task] % FOLDS}", execs))
+        seen[task] += 1
+    return out
 
 
-# -- baselines ----------------------------------------------------------------------------------
+# -- output -------------------------------------------------------------------------------------
 
 
-def naive_bayes(train: Sequence[Episode]) -> Callable[[list[Pair]], str]:
-    """Bag of executions: argmax log P(task) + sum log P(e | task), Laplace smoothing."""
-    import math
+def _shares(text: str) -> list[float]:
+    from procmem.errors import ConfigError
 
-    tasks = sorted({e.task for e in train})
-    prior = collections.Counter(e.task for e in train)
-    counts = {t: collections.Counter[Pair]() for t in tasks}
-    for e in train:
-        counts[e.task].update(e.executions)
-    vocab = len({x for e in train for x in e.executions}) + 1
-    totals = {t: sum(counts[t].values()) for t in tasks}
-
-    def predict(cue: list[Pair]) -> str:
-        def score(t: str) -> float:
-            return math.log(prior[t]) + sum(math.log((counts[t][x] + 1) / (totals[t] + vocab)) for x in cue)
-
-        return max(tasks, key=score)
-
-    return predict
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise ConfigError("--noise", text, "use comma-separated numbers") from None
+    if any(not 0.0 < v <= 1.0 for v in values):
+        raise ConfigError("--noise", text, "shares must be in (0, 1]")
+    return values
 
 
-def prefix_vote(train: Sequence[Episode]) -> Callable[[list[Pair]], str]:
-    """Majority task among the training episodes sharing the longest prefix with the cue."""
-    order = {t: i for i, t in enumerate(sorted({e.task for e in train}))}
-
-    def common(a: list[Pair], b: list[Pair]) -> int:
-        n = 0
-        while n < min(len(a), len(b)) and a[n] == b[n]:
-            n += 1
-        return n
-
-    def predict(cue: list[Pair]) -> str:
-        lengths = [common(cue, e.executions) for e in train]
-        best = max(lengths)
-        votes = collections.Counter(e.task for e, n in zip(train, lengths, strict=True) if n == best)
-        return max(votes, key=lambda t: (votes[t], -order[t]))
-
-    return predict
+def _print_folds(folds: list[dict[str, Any]]) -> None:
+    print(
+        f"{'fold':<10} {'train':>5} {'test':>4} {'mode':>8} {'alpha_f3':>8} {'horizon':>7} {'vote':>5} "
+        f"{'rho_f2_recall':>13} {'threshold':>9}"
+    )
+    for f in folds:
+        p = f["params"]
+        vote = "-" if p["vote"] is None else f"{p['vote']:g}"
+        print(
+            f"{f['fold']:<10} {f['train']:>5} {f['test']:>4} {p['mode']:>8} {p['alpha_f3']:>8g} "
+            f"{p['horizon']:>7} {vote:>5} {p['rho_f2_recall']:>13g} {p['threshold']:>9.3f}"
+        )
 
 
-def evaluate(episodes: Sequence[Episode], alpha_f3: float = 0.1) -> dict[str, Any]:
-    """Accuracy per k of both memory modes and both baselines, folds = the episodes' groups."""
-    from procmem.core.emart import ProceduralMemory
-
-    methods = ("memory_seed", "memory_ordered", "naive_bayes", "prefix_vote")
-    correct = {m: [0] * len(KS) for m in methods}
-    abstained = {m: [0] * len(KS) for m in methods[:2]}
-    groups = sorted({e.group for e in episodes})
-    for group in groups:
-        train = [e for e in episodes if e.group != group]
-        test = [e for e in episodes if e.group == group]
-        if not train or not test:
-            continue
-        mem = ProceduralMemory(alpha_f3=alpha_f3)
-        for e in train:
-            mem.learn(e.executions, e.task)
-        baselines = {"naive_bayes": naive_bayes(train), "prefix_vote": prefix_vote(train)}
-        for e in test:
-            for i, k in enumerate(KS):
-                cue = e.executions[:k]
-                for mode in ("seed", "ordered"):
-                    found = mem.recognize(cue, mode=mode, top=1)  # type: ignore[arg-type]
-                    abstained[f"memory_{mode}"][i] += not found
-                    correct[f"memory_{mode}"][i] += bool(found) and found[0].name == e.task
-                for name, predict in baselines.items():
-                    correct[name][i] += predict(cue) == e.task
-    n = sum(1 for e in episodes if e.group in groups) if len(groups) > 1 else 0
-    return {
-        "episodes": n,
-        "tasks": len({e.task for e in episodes}),
-        "folds": len(groups),
-        "alpha_f3": alpha_f3,
-        "k": list(KS),
-        "accuracy": {m: [c / n if n else 0.0 for c in correct[m]] for m in methods},
-        "no_answer": {m: [a / n if n else 0.0 for a in abstained[m]] for m in abstained},
-    }
+def _print_accuracy(acc: dict[str, list[float]], ks: list[int]) -> None:
+    print(
+        f"{'k':>2} {'memory seed':>12} {'memory tuned':>13} {'naive Bayes':>12} {'prefix vote':>12} {'tuned - best':>13}"
+    )
+    for i, k in enumerate(ks):
+        margin = acc["memory_tuned"][i] - max(acc["naive_bayes"][i], acc["prefix_vote"][i])
+        print(
+            f"{k:>2} {acc['memory_seed'][i]:>12.3f} {acc['memory_tuned'][i]:>13.3f} "
+            f"{acc['naive_bayes'][i]:>12.3f} {acc['prefix_vote'][i]:>12.3f} {margin:>+13.3f}"
+        )
 
 
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from procmem.errors import ConfigError
+    from procmem.core import memory_eval
 
-    root = Path(args.data)
-    if not root.is_dir():
-        raise ConfigError("--data", args.data, "not a directory")
-    episodes = load_cad120(root) if args.dataset == "cad120" else load_captaincook4d(root)
-    if len({e.group for e in episodes}) < 2:
-        raise ConfigError("--data", args.data, f"found no {args.dataset} episodes in two or more folds")
-    if args.alpha_f3 <= 0:
-        raise ConfigError("--alpha-f3", args.alpha_f3, "must be > 0")
-    report = {"dataset": args.dataset, **evaluate(episodes, args.alpha_f3)}
+    noise = _shares(args.noise)
+    episodes = load(args.dataset, args.data)
+    head = (
+        f"{args.dataset}: {len(episodes)} episodes, {len({e.task for e in episodes})} tasks, "
+        f"{len({e.group for e in episodes})} folds"
+    )
+    if args.online:
+        return _online(args, {"dataset": args.dataset, **memory_eval.online(episodes, args.seed)}, head)
+    if args.ablation:
+        return _ablation(args, episodes, head)
+    if args.open_set:
+        report = {"dataset": args.dataset, **memory_eval.open_set(episodes)}
+    else:
+        report = {"dataset": args.dataset, **memory_eval.nested(episodes, noise, args.seed)}
+    if args.json:
+        print(json.dumps(report, indent=1))
+    elif args.open_set:
+        _print_open_set(report, head)
+    else:
+        print(f"{head}; nested: tune chose the settings on each fold's training episodes only")
+        _print_folds(report["folds"])
+        print(
+            "task accuracy of the best candidate after the first k executions (the whole episode if shorter)"
+        )
+        _print_accuracy(report["accuracy"], report["k"])
+        for level, acc in report["noise"].items():
+            print(
+                f"with {float(level):.0%} of the cue executions replaced by random wrong ones (seed {args.seed})"
+            )
+            _print_accuracy(acc, report["k"])
+    return 0
+
+
+def _ablation(args: argparse.Namespace, episodes: list[Episode], head: str) -> int:
+    import json
+
+    from procmem.core import memory_eval
+
+    runs = {name: memory_eval.nested(episodes, grid=grid) for name, grid in memory_eval.ablations().items()}
+    if args.json:
+        print(json.dumps({"dataset": args.dataset, "runs": runs}, indent=1))
+        return 0
+    print(f"{head}; nested accuracy per k when tune may use one mechanism only")
+    first = next(iter(runs.values()))
+    rows = {"paper (seed)": first["accuracy"]["memory_seed"]}
+    rows |= {name: r["accuracy"]["memory_tuned"] for name, r in runs.items()}
+    rows |= {name.replace("_", " "): first["accuracy"][name] for name in ("naive_bayes", "prefix_vote")}
+    print(f"{'':<28}" + "".join(f"{'k=' + str(k):>7}" for k in first["k"]) + f"{'mean':>7}")
+    for name, acc in rows.items():
+        print(f"{name:<28}" + "".join(f"{a:>7.3f}" for a in acc) + f"{sum(acc) / len(acc):>7.3f}")
+    return 0
+
+
+def _print_open_set(report: dict[str, Any], head: str) -> None:
+    print(f"{head}; open set: each task left out of training in turn, its episodes must come out unknown")
+    print(f"cues: {report['cues']['known']} of known tasks, {report['cues']['unknown']} of the left-out one")
+    print(f"{'k':>5} {'AUROC':>6} {'accuracy':>9} {'unknown rejected':>17} {'known and right':>16}")
+    for k in report["k"]:
+        print(
+            f"{k:>5} {report['auroc'][k]:>6.3f} {report['accuracy'][k]:>9.3f} "
+            f"{report['unknown_rejected'][k]:>17.3f} {report['known_right'][k]:>16.3f}"
+        )
+    print("AUROC with each task left out, per k: " + " ".join(f"{k:>5}" for k in report["k"]))
+    for task, by_k in report["auroc_by_task"].items():
+        print(f"  {task:<36}" + " ".join(f"{by_k[k]:>5.2f}" for k in report["k"]))
+
+
+def _online(args: argparse.Namespace, report: dict[str, Any], head: str) -> int:
+    import json
+
+    import cv2
+
+    from procmem.workflows.report import learning_curve_chart
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    png, js = out / f"memory-online-{args.dataset}.png", out / f"memory-online-{args.dataset}.json"
+    js.write_text(json.dumps(report, indent=1) + "\n")
+    title = f"{args.dataset}: mean accuracy over k = 1..5 after each learned episode (seed {args.seed})"
+    cv2.imwrite(str(png), learning_curve_chart(report["accuracy"], title))
     if args.json:
         print(json.dumps(report, indent=1))
         return 0
-    print(
-        f"{args.dataset}: {report['episodes']} episodes, {report['tasks']} tasks, {report['folds']} folds, "
-        f"alpha_f3 {args.alpha_f3}; task accuracy of the best candidate after the first k executions"
-    )
-    print(f"{'k':>2} {'memory seed':>12} {'memory ordered':>15} {'naive Bayes':>12} {'prefix vote':>12}")
-    acc = report["accuracy"]
-    for i, k in enumerate(KS):
-        print(
-            f"{k:>2} {acc['memory_seed'][i]:>12.3f} {acc['memory_ordered'][i]:>15.3f} "
-            f"{acc['naive_bayes'][i]:>12.3f} {acc['prefix_vote'][i]:>12.3f}"
-        )
+    print(f"{head}; online: each fold's training episodes learned one at a time (seed {args.seed})")
+    _print_folds(report["folds"])
+    acc, steps = report["accuracy"], len(report["episodes_learned"])
+    print(f"{'episodes learned':>16} {'memory seed':>12} {'memory tuned':>13}")
+    for s in sorted({s for s in (1, 2, 5, 10, 20, 50, 100, 200) if s <= steps} | {steps}):
+        print(f"{s:>16} {acc['memory_seed'][s - 1]:>12.3f} {acc['memory_tuned'][s - 1]:>13.3f}")
+    print(f"wrote {png} and {js}")
     return 0

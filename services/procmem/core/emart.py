@@ -9,8 +9,19 @@ F3 (0 in every stored procedure). A repeated execution inside one procedure excl
 already active in it, so it gets a duplicate F2 node instead of erasing the earlier step.
 
 Recall modes (spec 3.3): ``seed`` (mode A, the paper's plain cue: T = |y ^ w| / (alpha + |w|),
-reproducing spec section 5) and ``ordered`` (mode B: complement-coded values with (0, 0) "don't
-care" for inactive nodes and per-candidate padding of the cue, which ranks true prefixes first).
+reproducing spec section 5), ``ordered`` (mode B: complement-coded values with (0, 0) "don't
+care" for inactive nodes and per-candidate padding of the cue, which ranks true prefixes first)
+and ``prefix`` (mode B in the cue's frame: each procedure's first steps are rescaled so that its
+step n weighs 1 like the cue's newest, so a step found one position off costs the same in a long
+procedure as in a short one; the choice counts the stored steps up to ``horizon`` past the cue,
+so a procedure that continues is not punished for its length).
+
+Real demonstrations of one task vary, so one nearest procedure is a poor answer: with ``vote``
+the readout pools the F3 nodes by name, each voting with its demonstrations times
+(T / T_max) ** (vote * cue steps). Learning then keeps every demonstration's evidence: an episode resonates only
+with procedures of its own name (as ARTMAP's label check) whose template it matches from both
+sides (as complement coding would), so a short demonstration never erases the first steps of a
+longer one it ends like, and every node counts its own name's demonstrations.
 """
 
 from __future__ import annotations
@@ -26,7 +37,10 @@ from procmem.core.fusion_art import FusionART
 from procmem.core.voting import vote_sequences
 
 Pair = tuple[str, str]
-Mode = Literal["seed", "ordered"]
+Mode = Literal["seed", "ordered", "prefix"]
+MODES: tuple[Mode, ...] = ("seed", "ordered", "prefix")
+RECALL_PARAMS = frozenset({"mode", "horizon", "vote", "threshold", "rho_f2_recall", "rho_f3_recall"})
+"""Parameters that only shape recall: ``set_params`` may change them after learning."""
 EPS = 1e-9
 CACHE = 100_000
 """F2 recall searches kept before the cache is cleared."""
@@ -44,7 +58,12 @@ class RecallCandidate:
 
 
 class ProceduralMemory:
-    """The EM-ART of the paper. Parameters default to emart-spec section 4."""
+    """The EM-ART of the paper. Parameters default to emart-spec section 4.
+
+    ``mode``, ``horizon`` and ``vote`` shape recall (module docstring); ``threshold`` is the
+    familiarity below which a cue counts as a task never demonstrated (``known``); ``episodes``
+    makes ``consolidate`` keep every demonstration as its own procedure.
+    """
 
     def __init__(
         self,
@@ -60,6 +79,10 @@ class ProceduralMemory:
         rho_f3: float = 1.0,
         rho_f3_recall: float = 0.0,
         mode: Mode = "seed",
+        horizon: int = 0,
+        vote: float | None = None,
+        threshold: float = 0.0,
+        episodes: bool = False,
         forgetting: bool = False,
         c0: float = 0.5,
         eta: float = 0.5,
@@ -77,6 +100,10 @@ class ProceduralMemory:
         self.rho_f3 = rho_f3
         self.rho_f3_recall = rho_f3_recall
         self.mode = mode
+        self.horizon = horizon
+        self.vote = vote
+        self.threshold = threshold
+        self.episodes = episodes
         self.forgetting = forgetting
         self.c0 = c0
         self.eta = eta
@@ -84,9 +111,18 @@ class ProceduralMemory:
         self.theta = theta
         self._init_state()
 
+    def _validate(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
+        if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 0:
+            raise ValueError(f"horizon must be an integer >= 0, got {self.horizon!r}")
+        if self.vote is not None and not self.vote >= 0:
+            raise ValueError(f"vote must be None or >= 0, got {self.vote!r}")
+        if not 0.0 <= self.threshold <= 1.0:
+            raise ValueError(f"threshold must be in [0, 1], got {self.threshold!r}")
+
     def _init_state(self) -> None:
-        if self.mode not in ("seed", "ordered"):
-            raise ValueError(f"mode must be 'seed' or 'ordered', got {self.mode!r}")
+        self._validate()
         self.objects_: list[str] = []
         self.actions_: list[str] = []
         self.f2_ = FusionART(
@@ -101,6 +137,12 @@ class ProceduralMemory:
         self._index: dict[str, dict[str, int]] = {"o": {}, "a": {}}
         self._lengths: np.ndarray | None = None
         self._transposed: np.ndarray | None = None
+        self._demos: np.ndarray | None = None
+        self._name_index: dict[str, int] = {}
+        self._name_ids = np.zeros(16, dtype=np.int64)
+        """Each F3 node's name as an index into ``_name_index``: a buffer grown by doubling."""
+        self._pairs: dict[tuple[int, int], list[int]] | None = None
+        """F2 nodes by (object, action): with rho_f2 = 1 every node keeps its exact code."""
         self._recall_cache: dict[tuple[int, ...], int] = {}
         """F2 recall searches by (object, action, excluded nodes...), valid until F2 changes."""
 
@@ -146,19 +188,53 @@ class ProceduralMemory:
             self.actions_[int(np.argmax(wa[: len(self.actions_)]))],
         )
 
+    def _gradient(self, n: int) -> np.ndarray:
+        """(1 - tau)^(n - t) for steps t = 1..n, multiplied out one step at a time as spec 3.2 does."""
+        steps = np.full(n, 1.0 - self.tau)
+        steps[:1] = 1.0
+        return np.cumprod(steps)[::-1]
+
     def _encode(self, nodes: Sequence[int]) -> np.ndarray:
-        """The recency gradient over F2 (spec 3.2): decay the active nodes, then set the newest to 1."""
+        """The recency gradient over F2 (spec 3.2) for distinct nodes (repeats got their own)."""
         y = np.zeros(self.n_executions)
-        for t, j in enumerate(nodes):
-            y[list(nodes[:t])] *= 1.0 - self.tau
-            y[j] = 1.0
+        y[list(nodes)] = self._gradient(len(nodes))
         return y
+
+    def _exact(self) -> dict[tuple[int, int], list[int]] | None:
+        """The F2 nodes of each (object, action) when vigilance 1 keeps every node its exact code.
+
+        Then resonance is equality and the search a lookup (the same node the search would pick:
+        the lowest index among equal codes); None for rho_f2 < 1.
+        """
+        if min(self.rho_f2) < 1.0:
+            return None
+        if self._pairs is None:
+            self._pairs = {}
+            if self.n_executions:
+                wo, wa = self.f2_.weights_
+                obj = np.argmax(wo[:, : len(self.objects_)], axis=1).tolist()
+                act = np.argmax(wa[:, : len(self.actions_)], axis=1).tolist()
+                for j, pair in enumerate(zip(obj, act, strict=True)):
+                    self._pairs.setdefault(pair, []).append(j)
+        return self._pairs
+
+    def _f2_learn(self, obj: int, act: int, active: list[int]) -> tuple[int, bool]:
+        pairs = self._exact()
+        if pairs is None:
+            return self.f2_.learn_one(self._f1(obj, act), exclude=active)
+        j = next((i for i in pairs.get((obj, act), ()) if i not in active), -1)
+        if j >= 0:
+            return j, False
+        j = self.f2_.commit(self._f1(obj, act))
+        pairs.setdefault((obj, act), []).append(j)
+        return j, True
 
     def _learn_executions(self, executions: Sequence[Sequence[str]]) -> list[int]:
         active: list[int] = []
         for obj, act in executions:
-            x = self._f1(self._label(0, str(obj), True), self._label(1, str(act), True))
-            j, created = self.f2_.learn_one(x, exclude=active)
+            j, created = self._f2_learn(
+                self._label(0, str(obj), True), self._label(1, str(act), True), active
+            )
             if created:
                 self.f3_.add_inputs(0)
                 self.confidence_ = np.append(self.confidence_, self.c0)
@@ -174,14 +250,17 @@ class ProceduralMemory:
         """Store one demonstration (a sequence of (object, action) pairs); returns its F3 node.
 
         An identical sequence resonates with its existing node (m = 1) and leaves it unchanged;
-        that node keeps its first name.
+        that node keeps its first name (with ``vote``: only a same-name node matching both ways).
         """
         if not executions:
             raise ValueError("cannot learn an empty demonstration")
         y = self._encode(self._learn_executions(executions))
-        j, created = self.f3_.learn_one([y])
+        others: Sequence[int] | np.ndarray = ()
+        if self.vote is not None and name is not None:
+            others = np.flatnonzero(self._name_ids[: self.n_procedures] != self._name_index.get(name, -1))
+        j, created = self.f3_.learn_one([y], exclude=others, mutual=self.vote is not None)
         if created:
-            self.names_.append(name if name is not None else f"procedure-{j}")
+            self._name(name if name is not None else f"procedure-{j}")
             self.demonstrations_.append(1)
         else:
             self.demonstrations_[j] += 1
@@ -194,8 +273,12 @@ class ProceduralMemory:
         """Vote over repeated demonstrations (spec 3.6), then store the voted sequence.
 
         When ``name`` already names a procedure, that procedure is re-encoded with the voted
-        sequence (one F3 node per name, its count = the demonstrations voted over).
+        sequence (one F3 node per name, its count = the demonstrations voted over). With
+        ``episodes`` every demonstration stays an episode of its own: the newest is learned (what
+        ``tune`` measures; real demonstrations of a task vary, and the pooled readout uses them all).
         """
+        if self.episodes:
+            return self.learn(sequences[-1], name)
         voted = vote_sequences(sequences)
         if name is None or name not in self.names_:
             j = self.learn(voted, name)
@@ -217,10 +300,11 @@ class ProceduralMemory:
             self.f2_.delete_nodes(weak)
             self.f3_.delete_inputs(0, weak)
             self.confidence_ = np.delete(self.confidence_, weak)
+            self._pairs = None
             self._changed()
 
     def _changed(self) -> None:
-        self._lengths = self._transposed = None
+        self._lengths = self._transposed = self._demos = None
         self._recall_cache.clear()
 
     # -- recall ---------------------------------------------------------------------------------
@@ -235,6 +319,12 @@ class ProceduralMemory:
             o, a = self._label(0, str(obj), False), self._label(1, str(act), False)
             if o < 0 or a < 0:
                 continue
+            exact = self._exact()
+            if exact is not None:  # the exact code beats every other node's T; the lowest first
+                j = next((i for i in exact.get((o, a), ()) if i not in nodes), -1)
+                if j >= 0:
+                    nodes.append(j)
+                    continue
             key = (o, a, *nodes)
             j = self._recall_cache.get(key, -2)
             if j == -2:
@@ -254,12 +344,23 @@ class ProceduralMemory:
         if not nodes or n3 == 0:
             return np.zeros(n3), np.ones(n3)
         idx = np.asarray(nodes, dtype=np.int64)
-        yc = self._encode(nodes)[idx][:, None]
+        yc = self._gradient(len(nodes))[:, None]
         w = self._by_execution()[idx]  # (cue steps, procedures), contiguous rows
         if mode == "seed":
             inter = np.minimum(w, yc).sum(axis=0)
             return inter / (self.alpha_f3 + self.f3_.norms(0)), inter / yc.sum()
         lengths = self.lengths()
+        if mode == "prefix":
+            n = len(nodes)
+            stored = w > EPS
+            with np.errstate(divide="ignore"):  # position recovery (spec 3.4): steps before the last
+                back = np.rint(np.log(np.where(stored, w, 1.0)) / np.log(1.0 - self.tau)).astype(np.int64)
+            ahead = n - lengths.astype(np.int64) + back  # steps before the cue's newest; < 0: after it
+            seen = stored & (ahead >= 0)
+            aligned = self._gradient(n)[::-1][np.clip(ahead, 0, n - 1)]  # exactly the cue's values
+            inter = ((1.0 - np.abs(yc - aligned)) * seen).sum(axis=0)
+            steps = np.minimum(lengths, n + self.horizon)
+            return inter / (self.alpha_f3 + steps), inter / n
         yhat = yc * (1.0 - self.tau) ** np.maximum(lengths - len(nodes), 0)
         term = np.minimum(yhat, w) + np.minimum(1.0 - yhat, 1.0 - w)
         inter = (term * (w > EPS)).sum(axis=0)
@@ -277,17 +378,43 @@ class ProceduralMemory:
             self._lengths = (self.f3_.weights_[0] > EPS).sum(axis=1).astype(float)
         return self._lengths
 
+    def rank(self, t: np.ndarray, m: np.ndarray, steps: int, top: int | None = None) -> np.ndarray:
+        """F3 nodes with T > 0 and m >= rho_f3_recall, best first (ties: lowest index).
+
+        ``t``, ``m``: ``scores`` of a cue of ``steps`` executions. Best = highest T; with ``vote``,
+        the nodes of the best-supported name first (then T): each node votes for its name with its
+        demonstrations times (T / T_max) ** (vote * steps), so every execution seen sharpens the
+        vote as it adds evidence (one nearly matching step is a near tie, five are not).
+        """
+        ok = np.flatnonzero((t > 0) & (m >= self.rho_f3_recall))
+        key = t[ok]
+        if self.vote is not None and ok.size:
+            ids = self._name_ids[: self.n_procedures]
+            if self._demos is None:
+                self._demos = np.asarray(self.demonstrations_, dtype=float)
+            demos = self._demos
+            weight = demos[ok] * (key / key.max()) ** (self.vote * max(steps, 1))
+            key = np.bincount(ids[ok], weights=weight)[ids[ok]]
+        if top is not None and 0 < top < ok.size:  # keep every node tied with the top-th best
+            kth = np.partition(key, ok.size - top)[ok.size - top]
+            ok, key = ok[key >= kth], key[key >= kth]
+        return ok[np.lexsort((-t[ok], -key))][:top]
+
+    def _name(self, name: str) -> None:
+        """Name the newest F3 node."""
+        j = len(self.names_)
+        self.names_.append(name)
+        if j == self._name_ids.size:
+            self._name_ids = np.concatenate([self._name_ids, np.zeros_like(self._name_ids)])
+        self._name_ids[j] = self._name_index.setdefault(name, len(self._name_index))
+
     def recognize(
         self, cue: Iterable[Sequence[str]], *, mode: Mode | None = None, top: int | None = None
     ) -> list[RecallCandidate]:
-        """Procedures with T > 0 and m >= rho_f3_recall, best T first (ties: lowest index)."""
+        """Procedures with T > 0 and m >= rho_f3_recall, best first (``rank``)."""
         nodes = self.cue_nodes(cue)
         t, m = self.scores(nodes, mode)
-        ok = np.flatnonzero((t > 0) & (m >= self.rho_f3_recall))
-        if top is not None and 0 < top < ok.size:  # keep every node tied with the top-th best
-            kth = np.partition(t[ok], ok.size - top)[ok.size - top]
-            ok = ok[t[ok] >= kth]
-        order = ok[np.argsort(-t[ok], kind="stable")][:top]
+        order = self.rank(t, m, len(nodes), top)
         return [
             RecallCandidate(
                 procedure_id=int(j),
@@ -298,6 +425,41 @@ class ProceduralMemory:
             )
             for j in order
         ]
+
+    def predict(self, cues: Iterable[Iterable[Sequence[str]]]) -> list[str | None]:
+        """The task recognised from each cue, the best candidate's name (None: no candidate)."""
+        names: list[str | None] = []
+        for cue in cues:
+            nodes = self.cue_nodes(cue)
+            best = self.rank(*self.scores(nodes), len(nodes), 1)
+            names.append(self.names_[best[0]] if best.size else None)
+        return names
+
+    def familiarity(self, cue: Iterable[Sequence[str]]) -> float:
+        """How well the memory knows a cue: the best candidate's match m times the share of the
+        cue's executions that resonate with a stored one (0 when there is no candidate)."""
+        pairs = [(str(o), str(a)) for o, a in cue]
+        nodes = self.cue_nodes(pairs)
+        t, m = self.scores(nodes)
+        best = self.rank(t, m, len(nodes), 1)
+        if not best.size:
+            return 0.0
+        return min(float(m[best[0]]), 1.0) * sum(map(self._stored, pairs)) / len(pairs)
+
+    def known(self, cue: Iterable[Sequence[str]]) -> bool:
+        """False for a cue that looks like no demonstrated task (familiarity below ``threshold``)."""
+        f = self.familiarity(cue)
+        return f > 0.0 and f >= self.threshold
+
+    def _stored(self, pair: Pair) -> bool:
+        """Whether an execution resonates with an F2 node at the learning vigilance."""
+        o, a = self._label(0, pair[0], False), self._label(1, pair[1], False)
+        if o < 0 or a < 0:
+            return False
+        exact = self._exact()
+        if exact is not None:
+            return (o, a) in exact
+        return self.f2_.search(self._f1(o, a)) >= 0
 
     def _readout(self, procedure_id: int) -> list[int]:
         """F3 -> F2 readout (spec 3.4): ascending activation = chronological."""
@@ -324,6 +486,32 @@ class ProceduralMemory:
         """The constructor's parameters (scikit-learn convention)."""
         names = list(inspect.signature(type(self).__init__).parameters)[1:]
         return {k: getattr(self, k) for k in names}
+
+    def set_params(self, **params: Any) -> ProceduralMemory:
+        """Change parameters (scikit-learn convention); returns the memory.
+
+        A memory that has learned keeps what it learned, so then only the recall parameters may
+        change (``vote`` between values, not to or from None: that changes how names are learned).
+        """
+        current = self.get_params()
+        unknown = set(params) - set(current)
+        if unknown:
+            raise ValueError(f"unknown parameters {sorted(unknown)}")
+        if not self.n_procedures:
+            self.__init__(**{**current, **params})  # type: ignore[misc]
+            return self
+        for k, v in params.items():
+            if k not in RECALL_PARAMS or (k == "vote" and (v is None) != (self.vote is None)):
+                raise ValueError(f"{k} changes what the memory learns: make a new ProceduralMemory")
+        for k, v in params.items():
+            setattr(self, k, v)
+        try:
+            self._validate()
+        except ValueError:
+            for k in params:
+                setattr(self, k, current[k])
+            raise
+        return self
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The learned state as plain arrays (``procmem.persistence.memory_file`` stores them)."""
@@ -353,7 +541,8 @@ class ProceduralMemory:
         }
         mem.f2_.set_state([z["f2_object"], z["f2_action"]], [len(mem.objects_), len(mem.actions_)])
         mem.f3_.set_state([z["f3"]], [z["f2_object"].shape[0]])
-        mem.names_ = [str(s) for s in z["names"]]
+        for name in z["names"]:
+            mem._name(str(name))
         mem.demonstrations_ = [int(d) for d in z["demonstrations"]]
         mem.confidence_ = np.array(z["confidence"], dtype=float)
         return mem

@@ -142,30 +142,49 @@ class FusionART:
             else:
                 inter = l1(np.minimum(self._W[k], xk))
             t = t + (inter / (self._alpha[k] + self._norm[k])) * self._gamma[k]
-            size = float(self._n[k]) if self._cc[k] else float(l1(xk))
+            size = self._size(k, xk)
             if size > 0:
                 m[k] = inter / size
         return t, m
 
+    def _size(self, k: int, xk: np.ndarray) -> float:
+        """|x^k|: n_k for a complement-coded channel, the sum otherwise."""
+        return float(self._n[k]) if self._cc[k] else float(l1(xk))
+
     def search(
-        self, x: Sequence[np.ndarray], *, rho: Floats | None = None, exclude: Sequence[int] = ()
+        self,
+        x: Sequence[np.ndarray],
+        *,
+        rho: Floats | None = None,
+        exclude: Sequence[int] | np.ndarray = (),
+        mutual: bool = False,
     ) -> int:
-        """The resonating node for coded sample ``x`` (-1 if none), committed nodes only."""
+        """The resonating node for coded sample ``x`` (-1 if none), committed nodes only.
+
+        ``mutual`` also requires |x ^ w| / |w| >= rho on every channel (the template matched from
+        its side too, as complement coding gives): an input then never erases a template's values
+        beyond its own.
+        """
         t, m = self.activation(x)
         vig = self._rho if rho is None else _per_channel(rho, len(self._n), "rho")
         ok = np.all(m >= vig[:, None], axis=0)
+        if mutual:
+            for k, xk in enumerate(x):
+                inter = m[k] * self._size(k, xk)
+                ok &= inter >= vig[k] * self._norm[k] - 1e-12 * np.maximum(self._norm[k], 1.0)
         if len(exclude):
             ok[np.asarray(exclude, dtype=np.int64)] = False
         if not ok.any():
             return -1
         return int(np.argmax(np.where(ok, t, -np.inf)))
 
-    def learn_one(self, x: Sequence[np.ndarray], *, exclude: Sequence[int] = ()) -> tuple[int, bool]:
+    def learn_one(
+        self, x: Sequence[np.ndarray], *, exclude: Sequence[int] | np.ndarray = (), mutual: bool = False
+    ) -> tuple[int, bool]:
         """Search, then learn into the winner or commit a new node (w = x); returns (node, created)."""
-        j = self.search(x, exclude=exclude)
+        j = self.search(x, exclude=exclude, mutual=mutual)
         if j < 0:
-            self._append([np.asarray(xk, dtype=float) for xk in x])
-            return self.n_nodes - 1, True
+            return self.commit(x), True
         for k, xk in enumerate(x):
             w = self._W[k][j]
             b = self._beta[k]
@@ -173,6 +192,12 @@ class FusionART:
             self._W[k][j] = new
             self._norm[k][j] = l1(new)
         return j, False
+
+    def commit(self, x: Sequence[np.ndarray]) -> int:
+        """Commit a new node w = x without a search (the caller knows none resonates); its index."""
+        self._ensure()
+        self._append([np.asarray(xk, dtype=float) for xk in x])
+        return self.n_nodes - 1
 
     def assign(self, node: int, x: Sequence[np.ndarray]) -> None:
         """Overwrite a committed node's weights with coded sample ``x`` (re-encoding a procedure)."""

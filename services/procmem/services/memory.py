@@ -33,7 +33,7 @@ from procmem.core.demonstration import (
     Pair,
     Recognize,
 )
-from procmem.core.emart import Mode, ProceduralMemory
+from procmem.core.emart import ProceduralMemory
 from procmem.errors import ConfigError
 from procmem.services.service import Output, Service
 from procmem.wire import keys, messages
@@ -57,7 +57,12 @@ class MemoryService(Service):
     queryable = "memory/**"
 
     def __init__(
-        self, store: MemoryStore, *, mode: Mode = "seed", demo_limit: int = DEMO_LIMIT, top: int = TOP
+        self,
+        store: MemoryStore,
+        *,
+        mode: messages.RecallMode = "seed",
+        demo_limit: int = DEMO_LIMIT,
+        top: int = TOP,
     ) -> None:
         from procmem.persistence.store import replay
 
@@ -161,7 +166,7 @@ class MemoryService(Service):
     # -- answers --------------------------------------------------------------------------------
 
     def recognition(
-        self, cue: list[Pair], *, seq: int, stamp_ns: int, mode: Mode
+        self, cue: list[Pair], *, seq: int, stamp_ns: int, mode: messages.RecallMode
     ) -> messages.TaskRecognition:
         """Rank the procedures against ``cue``; the best one's full and remaining sequences."""
         return task_recognition(self.memory, cue, seq=seq, stamp_ns=stamp_ns, mode=mode, top=self.top)

@@ -1,7 +1,9 @@
-"""The demo's figures: activation of every procedure against the number of cue executions.
+"""The figures: the demo's activations and the memory's learning curves.
 
-Like the paper's Figs 9-12: one panel per cued task, one group of bars per cue length, one bar per
-stored procedure. Drawn with OpenCV (no plotting dependency) into an array; the caller writes it.
+The demo's, like the paper's Figs 9-12: one panel per cued task, one group of bars per cue length,
+one bar per stored procedure. ``procmem eval memory --online``'s: accuracy against episodes
+learned, one line per setting. Drawn with OpenCV (no plotting dependency) into an array; the caller
+writes it.
 """
 
 from __future__ import annotations
@@ -86,3 +88,39 @@ def _panel(
         cv2.putText(img, label, (int(gx), bottom + 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, text, 1, cv2.LINE_AA)
     cv2.line(img, (left, bottom), (right, bottom), text, 1)
     cv2.line(img, (left, top), (left, bottom), text, 1)
+
+
+def learning_curve_chart(curves: dict[str, list[float]], title: str) -> np.ndarray:
+    """A BGR line chart of accuracy (0..1) against the number of episodes learned, one line per curve."""
+    w, h = 2 * _PANEL_W, _PANEL_H + 80
+    left, top, right, bottom = _MARGIN + 10, 40, w - 20, h - 70
+    img = np.full((h, w, 3), 255, np.uint8)
+    text = (0, 0, 0)
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    cv2.putText(img, title, (left, 24), font, 0.5, text, 1, cv2.LINE_AA)
+    n = max((len(c) for c in curves.values()), default=0)
+    for tick in (0.0, 0.25, 0.5, 0.75, 1.0):
+        y = int(bottom - tick * (bottom - top))
+        cv2.line(img, (left, y), (right, y), (220, 220, 220), 1)
+        cv2.putText(img, f"{tick:.2f}", (8, y + 4), font, 0.4, text, 1, cv2.LINE_AA)
+    for x_tick in sorted({1, n, *range(0, n + 1, max(1, n // 5 // 10 * 10 or 1))} - {0}):
+        x = int(left + (x_tick - 1) / max(1, n - 1) * (right - left))
+        cv2.putText(img, str(x_tick), (x - 8, bottom + 18), font, 0.4, text, 1, cv2.LINE_AA)
+    cv2.putText(img, "episodes learned", (w // 2 - 60, bottom + 40), font, 0.45, text, 1, cv2.LINE_AA)
+    for i, (name, values) in enumerate(curves.items()):
+        colour = _COLOURS[i % len(_COLOURS)]
+        pts = [
+            (
+                int(left + j / max(1, n - 1) * (right - left)),
+                int(bottom - min(1.0, max(0.0, v)) * (bottom - top)),
+            )
+            for j, v in enumerate(values)
+        ]
+        cv2.polylines(img, [np.array(pts, np.int32).reshape(-1, 1, 2)], False, colour, 2, cv2.LINE_AA)
+        cv2.rectangle(img, (left + 190 * i, h - 22), (left + 190 * i + 16, h - 8), colour, -1)
+        cv2.putText(
+            img, name.replace("_", " "), (left + 190 * i + 24, h - 10), font, 0.45, text, 1, cv2.LINE_AA
+        )
+    cv2.line(img, (left, bottom), (right, bottom), text, 1)
+    cv2.line(img, (left, top), (left, bottom), text, 1)
+    return img
