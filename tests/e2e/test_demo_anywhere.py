@@ -99,28 +99,19 @@ def test_from_an_installed_wheel_it_renders_its_recordings_and_runs(tmp_path: Pa
     home.mkdir()
     out = home / "procmem-demo"
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    r = subprocess.run(
-        [python, "-m", "procmem", "demo", "--port", str(free_port())],
-        cwd=home,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+
+    def demo() -> subprocess.CompletedProcess[str]:
+        cmd = [python, "-m", "procmem", "demo", "--port", str(free_port())]
+        r = subprocess.run(cmd, cwd=home, env=env, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+        return r
+
+    r = demo()
     assert f"rendering the 24 demo recordings into {Path('procmem-demo') / 'recordings'}" in r.stdout
     assert f"from {tmp_path / 'venv'}" in r.stdout  # the compose file installed with the package
     assert "4 procedures learned; " in r.stdout and "/12 cues recognised as their task" in r.stdout
     for path in bundle.demo_recordings():
         assert (out / "recordings" / path).read_bytes() == (RECORDINGS / path).read_bytes(), path
     first = (out / "result.json").read_text()
-    again = subprocess.run(
-        [python, "-m", "procmem", "demo", "--port", str(free_port())],
-        cwd=home,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert again.returncode == 0 and "using the demo recordings rendered earlier" in again.stdout
+    assert "using the demo recordings rendered earlier" in demo().stdout
     assert (out / "result.json").read_text() == first  # the same recordings, the same bytes
