@@ -87,6 +87,7 @@ EXAMPLES: dict[type, Any] = {
         name="pour-bottle",
         sequence=[["bottle", "grasp"], ["bottle", "move"]],
         remaining=[["bottle", "move"]],
+        known=True,
     ),
     m.ProcedureLearned: m.ProcedureLearned(
         seq=0,

@@ -20,6 +20,7 @@ from procmem.wire.messages import ReplyError
             Query("recall", cue=[("bottle", "grasp"), ("bottle", "move")]),
         ),
         ("recall", "cue=a:b&mode=ordered", Query("recall", cue=[("a", "b")], mode="ordered")),
+        ("recall", "cue=a:b;mode=prefix", Query("recall", cue=[("a", "b")], mode="prefix")),
         ("recall", "cue=x:y:grasp", Query("recall", cue=[("x:y", "grasp")])),
     ],
 )
@@ -32,7 +33,7 @@ def test_queries(path: str, params: str, query: Query) -> None:
     [
         ("procedure/x", "", "no procedure 'x'"),
         ("recall", "", "recall needs cue="),
-        ("recall", "cue=a:b;mode=fast", "mode must be seed or ordered"),
+        ("recall", "cue=a:b;mode=fast", "mode must be one of seed, ordered, prefix"),
         ("recall", "cue=grasp", "is not object:action"),
         ("nothing", "", "unknown memory query 'nothing'"),
     ],

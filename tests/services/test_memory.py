@@ -83,7 +83,29 @@ def test_learn_then_recognise(service: MemoryService) -> None:
     assert last.cue == [list(p) for p in TOAST[:2]] and last.remaining == [list(p) for p in TOAST[2:]]
     assert last.sequence == [list(p) for p in TOAST] and last.stamp_ns == execution(101, TOAST[1]).stamp_ns
     assert round(last.candidates[0].activation, 4) == 0.4349
-    assert feed(service, cue([("spaceship", "fly")], 200))[0].candidates == []  # unknown: valid, empty
+    assert [r.known for r in recs] == [True, True]
+    unknown = feed(service, cue([("spaceship", "fly")], 200))[0]
+    assert unknown.candidates == [] and unknown.known is False  # unknown: valid, empty, not known
+
+
+def test_tuned_params_run_the_service(tmp_path: Path) -> None:
+    """What ``procmem memory tune`` writes configures the service: every demonstration its own
+    episode (no voting), the pooled readout, and a threshold that calls a new task unknown."""
+    params = {"mode": "prefix", "alpha_f3": 10.0, "vote": 10.0, "episodes": True, "threshold": 0.9}
+    service = MemoryService(MemoryStore(tmp_path / "memory.sqlite3"), params=params)
+    out = feed(service, demo("water-flower", WATER) + demo("water-flower", WATER[:2], 10))
+    assert [(m.procedure_id, m.created) for m in out] == [(0, True), (1, True)]
+    recs = feed(service, cue(WATER[:2]) + cue([WATER[0], ("bread", "tilt")], 200))
+    assert [(r.mode, r.name, r.known) for r in recs] == [
+        ("prefix", "water-flower", True),
+        ("prefix", "water-flower", True),
+        ("prefix", "water-flower", True),
+        ("prefix", "water-flower", False),  # an execution never demonstrated: familiarity 0.5
+    ]
+    for r in recs:
+        validate_message(r)
+    restarted = MemoryService(MemoryStore(tmp_path / "memory.sqlite3"), params=params)
+    assert restarted.memory.n_procedures == 2  # the history replays with the same settings
 
 
 def test_same_name_demonstrations_are_consolidated_by_voting(service: MemoryService) -> None:
@@ -341,3 +363,65 @@ def test_voting_and_memory_processes_learn_and_recognise_with_chained_acks(route
         ("pour-bottle", [list(p) for p in pour[2:]]),
     ]
     assert (acks[-1].frame_seq, acks[-1].controls) == (len(cue_labels) - 1, 5)
+
+
+def test_the_memory_process_takes_tuned_params(router, bus_cfg, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The README's recipe: settings tuned on episodes, then the service runs with them."""
+    import json
+
+    episodes = [
+        {"task": name, "executions": [list(p) for p in steps]}
+        for name, steps in TASKS.items()
+        for _ in range(3)
+    ]
+    (tmp_path / "episodes.json").write_text(json.dumps(episodes))
+    tuned = subprocess.run(
+        procmem_cmd(
+            "memory", "tune", "--dataset", "episodes", "--data", "episodes.json", "-o", "params.json"
+        ),
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert tuned.returncode == 0, tuned.stderr
+    params = json.loads((tmp_path / "params.json").read_text())
+    assert params["episodes"] is True and 0.0 <= params["threshold"] <= 1.0
+    bad = tmp_path / "bad.json"
+    for text in ("[1, 2]", '{"mode": "sideways"}', '{"speed": 3}', "{oops"):
+        bad.write_text(text)
+        done = subprocess.run(
+            procmem_cmd("run", "memory", "--params", str(bad), "-e", router.endpoint),
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert done.returncode == 2 and done.stderr.startswith("procmem: error: invalid --params"), (
+            done.stderr
+        )
+        assert len(done.stderr.strip().splitlines()) == 1
+    proc = subprocess.Popen(
+        procmem_cmd(
+            "run",
+            "memory",
+            "--params",
+            str(tmp_path / "params.json"),
+            "--db",
+            str(tmp_path / "m.sqlite3"),
+            "-e",
+            router.endpoint,
+            "--namespace",
+            "test",
+        ),
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        with Bus(bus_cfg, "test-memory-params") as bus:
+            assert wait_for(lambda: "memory" in bus.alive_services(0.5), 20)
+            rec = ask(bus, "recall?cue=watering_pot:grasp")
+            assert (rec.mode, rec.known, rec.candidates) == (params["mode"], False, [])  # nothing learned yet
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err

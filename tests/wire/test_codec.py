@@ -77,6 +77,26 @@ def test_a_frame_of_major_1_decodes_with_gravity_unknown() -> None:
     assert err.value.kind == "encoding"
 
 
+def test_a_task_recognition_of_major_1_decodes_with_known_unassessed() -> None:
+    body = _body(EXAMPLES[messages.TaskRecognition])
+    del body["known"]
+    body["schema"] = "TaskRecognition/1"
+    rec = codec.decode(msgpack.packb(body, use_bin_type=True), "application/msgpack;schema=TaskRecognition/1")
+    assert rec.known is None and rec.name == EXAMPLES[messages.TaskRecognition].name
+    body["schema"] = "TaskRecognition/2"
+    with pytest.raises(SchemaError, match="known") as err:
+        codec.decode(msgpack.packb(body, use_bin_type=True))
+    assert err.value.kind == "missing_field"
+
+
+def test_the_wire_recall_modes_are_the_memory_s() -> None:
+    from typing import get_args
+
+    from procmem.core.emart import MODES
+
+    assert get_args(messages.RecallMode) == MODES
+
+
 def test_a_frame_of_major_2_needs_its_gravity_field() -> None:
     body = _body(EXAMPLES[messages.Frame])
     del body["gravity"]

@@ -5,11 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from procmem.core.emart import ProceduralMemory
+from procmem.core.emart import MODES, ProceduralMemory
 from procmem.wire import messages
 
 Pair = tuple[str, str]
-MODES: tuple[messages.RecallMode, ...] = ("seed", "ordered")
 QUERIES = "procedures, procedure/<id>, recall?cue=..., stats"
 
 
@@ -45,7 +44,7 @@ def _recall(args: dict[str, str], default: messages.RecallMode) -> Query | messa
         return messages.ReplyError(error="recall needs cue=object:action,object:action,...")
     mode = args.get("mode", default)
     if mode not in MODES:
-        return messages.ReplyError(error=f"mode must be seed or ordered, not {mode!r}")
+        return messages.ReplyError(error=f"mode must be one of {', '.join(MODES)}, not {mode!r}")
     cue: list[Pair] = []
     for item in filter(None, args["cue"].split(",")):
         obj, sep, act = item.rpartition(":")
@@ -58,7 +57,7 @@ def _recall(args: dict[str, str], default: messages.RecallMode) -> Query | messa
 def task_recognition(
     memory: ProceduralMemory, cue: list[Pair], *, seq: int, stamp_ns: int, mode: messages.RecallMode, top: int
 ) -> messages.TaskRecognition:
-    """Rank the procedures against ``cue``; the best one's full and remaining sequences."""
+    """Rank the procedures against ``cue``; the best one's full and remaining sequences; known or new."""
     found = memory.recognize(cue, mode=mode, top=top)
     best = found[0] if found else None
     return messages.TaskRecognition(
@@ -76,6 +75,7 @@ def task_recognition(
         name=best.name if best else None,
         sequence=[list(p) for p in memory.recall(best.procedure_id)] if best else [],
         remaining=[list(p) for p in best.remaining] if best else [],
+        known=memory.known(cue, mode=mode),
     )
 
 

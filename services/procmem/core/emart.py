@@ -435,20 +435,20 @@ class ProceduralMemory:
             names.append(self.names_[best[0]] if best.size else None)
         return names
 
-    def familiarity(self, cue: Iterable[Sequence[str]]) -> float:
+    def familiarity(self, cue: Iterable[Sequence[str]], *, mode: Mode | None = None) -> float:
         """How well the memory knows a cue: the best candidate's match m times the share of the
         cue's executions that resonate with a stored one (0 when there is no candidate)."""
         pairs = [(str(o), str(a)) for o, a in cue]
         nodes = self.cue_nodes(pairs)
-        t, m = self.scores(nodes)
+        t, m = self.scores(nodes, mode)
         best = self.rank(t, m, len(nodes), 1)
         if not best.size:
             return 0.0
         return min(float(m[best[0]]), 1.0) * sum(map(self._stored, pairs)) / len(pairs)
 
-    def known(self, cue: Iterable[Sequence[str]]) -> bool:
+    def known(self, cue: Iterable[Sequence[str]], *, mode: Mode | None = None) -> bool:
         """False for a cue that looks like no demonstrated task (familiarity below ``threshold``)."""
-        f = self.familiarity(cue)
+        f = self.familiarity(cue, mode=mode)
         return f > 0.0 and f >= self.threshold
 
     def _stored(self, pair: Pair) -> bool:

@@ -4,13 +4,16 @@ Examples::
 
     procmem run memory --db memory.sqlite3
     procmem run memory --db memory.sqlite3 --recall ordered --namespace lab
+    procmem run memory --db memory.sqlite3 --params params.json   # from procmem memory tune
 
 Inputs: ``execution/**`` (Executions and the DemoControl marks voting forwards, in order) and
 ``ack/voting``. Between ``start`` and ``end`` the executions are collected and learned as one
 procedure named by the mark (same-name demonstrations are consolidated by sequence voting); outside
 a demonstration each execution extends the recognition cue (``reset`` clears it) and a
-TaskRecognition is published. A queryable on ``memory/**`` answers ``procedures``,
-``procedure/<id>``, ``recall?cue=obj:action,...[;mode=ordered]`` and ``stats``.
+TaskRecognition is published (with ``known``: whether the cue looks like a demonstrated task). A
+queryable on ``memory/**`` answers ``procedures``, ``procedure/<id>``,
+``recall?cue=obj:action,...[;mode=ordered]`` and ``stats``. ``--params`` takes the memory's settings
+from a JSON object of ProceduralMemory parameters (what ``procmem memory tune`` writes).
 
 The memory library itself (``ProceduralMemory``, ``FusionART``) is ``procmem.memory``; the bus and
 the store are opened inside ``main``.
@@ -21,6 +24,7 @@ from __future__ import annotations
 import argparse
 import logging
 import threading
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from procmem.adapters.memory import parse_query, procedure, procedure_list, task_recognition
@@ -33,7 +37,7 @@ from procmem.core.demonstration import (
     Pair,
     Recognize,
 )
-from procmem.core.emart import ProceduralMemory
+from procmem.core.emart import MODES, ProceduralMemory
 from procmem.errors import ConfigError
 from procmem.services.service import Output, Service
 from procmem.wire import keys, messages
@@ -60,14 +64,15 @@ class MemoryService(Service):
         self,
         store: MemoryStore,
         *,
-        mode: messages.RecallMode = "seed",
+        params: dict[str, Any] | None = None,
         demo_limit: int = DEMO_LIMIT,
         top: int = TOP,
     ) -> None:
         from procmem.persistence.store import replay
 
-        self.store, self.mode, self.top = store, mode, top
-        self.memory = ProceduralMemory(mode=mode)
+        self.store, self.top = store, top
+        self.memory = ProceduralMemory(**(params or {}))
+        self.mode: messages.RecallMode = self.memory.mode
         self.demos = replay(store, self.memory)
         self.session = DemonstrationSession(demo_limit=demo_limit)
         self.lock = threading.Lock()
@@ -85,10 +90,10 @@ class MemoryService(Service):
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--db", default=DEFAULT_DB, help=f"SQLite memory database (default {DEFAULT_DB})")
         parser.add_argument(
-            "--recall",
-            choices=("seed", "ordered"),
-            default="seed",
-            help="recall mode (default seed, the paper's)",
+            "--recall", choices=MODES, help="recall mode (default: --params', else seed, the paper's)"
+        )
+        parser.add_argument(
+            "--params", help="JSON file of ProceduralMemory parameters (procmem memory tune writes one)"
         )
         parser.add_argument(
             "--top", type=int, default=TOP, help=f"candidates per recognition (default {TOP})"
@@ -107,7 +112,10 @@ class MemoryService(Service):
         for flag, value in (("--top", args.top), ("--demo-limit", args.demo_limit)):
             if value < 1:
                 raise ConfigError(flag, value, "must be at least 1")
-        return cls(MemoryStore(args.db), mode=args.recall, demo_limit=args.demo_limit, top=args.top)
+        params = memory_params(args.params) if args.params else {}
+        if args.recall:
+            params["mode"] = args.recall
+        return cls(MemoryStore(args.db), params=params, demo_limit=args.demo_limit, top=args.top)
 
     # -- messages -------------------------------------------------------------------------------
 
@@ -204,6 +212,28 @@ class MemoryService(Service):
 
     def close(self) -> None:
         self.store.close()
+
+
+def memory_params(path: str) -> dict[str, Any]:
+    """The ProceduralMemory parameters in a JSON file; ConfigError unless they make a memory."""
+    import json
+
+    try:
+        params = json.loads(Path(path).read_text())
+    except OSError as exc:
+        raise ConfigError("--params", path, f"cannot read ({exc.strerror})") from None
+    except ValueError as exc:
+        raise ConfigError("--params", path, f"not JSON ({exc})") from None
+    if not isinstance(params, dict):
+        raise ConfigError("--params", path, "not a JSON object of ProceduralMemory parameters")
+    for key in ("gamma_f2", "rho_f2"):  # tuples in the signature, lists in JSON
+        if isinstance(params.get(key), list):
+            params[key] = tuple(params[key])
+    try:
+        ProceduralMemory(**params)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError("--params", path, str(exc)) from None
+    return params
 
 
 SERVICE = MemoryService

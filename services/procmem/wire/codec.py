@@ -26,6 +26,7 @@ Check = Callable[[Any, str], Any]
 
 UPGRADES: dict[tuple[str, int], Callable[[dict[str, Any]], dict[str, Any]]] = {
     ("Frame", 1): lambda body: {**body, "gravity": None},
+    ("TaskRecognition", 1): lambda body: {**body, "known": None},
 }
 """Older majors that still decode: each turns a body of that version into the current one. Only a
 major that added nullable fields can have one (its old payloads mean "unknown" there); anything

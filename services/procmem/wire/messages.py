@@ -19,7 +19,8 @@ ColorEncoding = Literal["rgb8", "bgr8"]
 HypothesesStatus = Literal["ok", "no_plane", "no_depth", "size_mismatch"]
 """``procmem.core.segment.Status`` on the wire (kept free of numpy; a test checks they agree)."""
 DemoCommand = Literal["start", "end", "reset"]
-RecallMode = Literal["seed", "ordered"]
+RecallMode = Literal["seed", "ordered", "prefix"]
+"""``procmem.core.emart.Mode`` on the wire (a test checks they agree)."""
 
 
 def doc(text: str, **constraints: Any) -> Any:
@@ -191,7 +192,8 @@ class TaskRecognition:
     """Which task is under way, from the executions seen so far, and what comes next."""
 
     SCHEMA: ClassVar[str] = "TaskRecognition"
-    MAJOR: ClassVar[int] = 1
+    MAJOR: ClassVar[int] = 2
+    """2 added ``known`` and the ``prefix`` mode; TaskRecognition/1 payloads still decode (known null)."""
 
     seq: int = doc("recognition sequence number", minimum=0)
     stamp_ns: int = doc("stamp of the execution that triggered it", minimum=0)
@@ -202,6 +204,10 @@ class TaskRecognition:
     name: str | None = doc("its name")
     sequence: list[list[str]] = doc("its full recalled sequence")
     remaining: list[list[str]] = doc("its recalled steps after the cue")
+    known: bool | None = doc(
+        "the cue looks like a demonstrated task (familiarity >= the memory's threshold); false: a task never "
+        "demonstrated, or no candidate; null: not assessed (TaskRecognition/1)"
+    )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
