@@ -9,6 +9,7 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -21,6 +22,13 @@ FIXTURES = Path(__file__).resolve().parent / "fixtures"
 def procmem_cmd(*args: str) -> list[str]:
     """The command line of ``procmem ARGS`` with this interpreter."""
     return [sys.executable, "-m", "procmem", *args]
+
+
+def round_trip(bus: Any, key: str) -> None:
+    """A get on ``key`` answered by the service there: everything this session declared before
+    (subscribers, publishers) has reached the router, and that service has heard of it, since the
+    query travels after the declarations on the same links. Waits on the reply, never on the clock."""
+    assert bus.query(key), f"nothing answered on {key}"
 
 
 def wait_port(port: int, timeout_s: float = 10.0) -> None:

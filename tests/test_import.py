@@ -18,6 +18,7 @@ from procmem.recording.importers import associate
 from procmem.recording.reader import open_recording
 from procmem.wire import codec
 from tests.conftest import FIXTURES, Router, procmem_cmd
+from tests.images import imread
 
 TUM = FIXTURES / "tum"
 PCL = FIXTURES / "pcl"
@@ -58,8 +59,8 @@ def test_tum_folder_imports_with_scale_intrinsics_and_stamps(tmp_path: Path) -> 
         249.7,
     )
     colour, depth = frame_arrays(f)
-    assert np.array_equal(colour, cv2.imread(str(TUM / "rgb/1311868164.363181.png")))
-    assert np.array_equal(depth, cv2.imread(str(TUM / "depth/1311868164.373557.png"), cv2.IMREAD_UNCHANGED))
+    assert np.array_equal(colour, imread(TUM / "rgb/1311868164.363181.png"))
+    assert np.array_equal(depth, imread(TUM / "depth/1311868164.373557.png", cv2.IMREAD_UNCHANGED))
     metres = depth[depth > 0] / f.depth_scale
     assert 0.5 < float(np.median(metres)) < 3.0  # a desk seen from a person's height
     r = run("tum", str(TUM), "--camera", "fr1", "-o", str(out))
@@ -74,7 +75,7 @@ def test_pcl_pairs_import(tmp_path: Path) -> None:
     assert (f.width, f.height, f.depth_scale, f.fx, f.cx) == (640, 480, 1000.0, 525.0, 319.5)
     _, depth = frame_arrays(f)
     assert np.array_equal(
-        depth, cv2.imread(str(PCL / "milk_cartoon_all_small_clorox_depth.png"), cv2.IMREAD_UNCHANGED)
+        depth, imread(PCL / "milk_cartoon_all_small_clorox_depth.png", cv2.IMREAD_UNCHANGED)
     )
 
 
@@ -110,7 +111,7 @@ def broken_copy(tmp_path: Path, how: str) -> Path:
     elif how == "unreadable":
         second.write_bytes(b"not a png")
     elif how == "size":
-        cv2.imwrite(str(second), cv2.imread(str(second))[:240, :320])
+        cv2.imwrite(str(second), imread(second)[:240, :320])
     elif how == "no list":
         (folder / "depth.txt").unlink()
     return folder
@@ -175,8 +176,8 @@ def test_hrt1_frames_import_as_a_demonstration_with_gravity_from_the_poses(tmp_p
     names = sorted(p.stem for p in (HRT1 / "rgb").glob("*.jpg"))
     for f, name in zip(shown, names, strict=True):
         colour, depth = frame_arrays(f)
-        assert np.array_equal(colour, cv2.imread(str(HRT1 / "rgb" / f"{name}.jpg")))
-        assert np.array_equal(depth, cv2.imread(str(HRT1 / "depth" / f"{name}.png"), cv2.IMREAD_UNCHANGED))
+        assert np.array_equal(colour, imread(HRT1 / "rgb" / f"{name}.jpg"))
+        assert np.array_equal(depth, imread(HRT1 / "depth" / f"{name}.png", cv2.IMREAD_UNCHANGED))
         rotation = np.load(HRT1 / "pose" / f"{name}.npz")["RT_camera"][:3, :3]
         # the camera's gravity is the base's -z seen from the camera, and it points down the image
         assert np.allclose(rotation @ np.array(f.gravity), [0, 0, -1], atol=1e-6)
@@ -202,8 +203,8 @@ def test_metric_npy_depth_rgb_swapped_colour_and_camera_files(tmp_path: Path) ->
     depth_png = sorted((TUM / "depth").glob("*.png"))
     for i, (rgb, d) in enumerate(zip(sorted((TUM / "rgb").glob("*.png")), depth_png, strict=True)):
         for k in (i, i + 10):  # natural order: 0, 1, 10, 11 (plain text would put 10 before 2)
-            cv2.imwrite(str(folder / f"color_{k}.png"), cv2.imread(str(rgb))[..., ::-1])
-            metres = cv2.imread(str(d), cv2.IMREAD_UNCHANGED).astype(np.float32) / 5000
+            cv2.imwrite(str(folder / f"color_{k}.png"), imread(rgb)[..., ::-1])
+            metres = imread(d, cv2.IMREAD_UNCHANGED).astype(np.float32) / 5000
             np.save(folder / f"depth_{k}.npy", metres[..., None])
     (folder / "cam.intr").write_text(
         '{"_fx": 520.9, "_fy": 521.0, "_cx": 325.1, "_cy": 249.7, "_frame": "x"}'
@@ -219,13 +220,13 @@ def test_metric_npy_depth_rgb_swapped_colour_and_camera_files(tmp_path: Path) ->
     assert len(shown) == 4 and all(f.gravity == [0.0, 0.0, 1.0] for f in shown)  # looking straight down
     assert (shown[0].fx, shown[0].cy, shown[0].depth_scale) == (520.9, 249.7, 1000.0)
     for f, d in zip(shown, depth_png + depth_png, strict=True):
-        tum_units = cv2.imread(str(d), cv2.IMREAD_UNCHANGED).astype(np.int64)
+        tum_units = imread(d, cv2.IMREAD_UNCHANGED).astype(np.int64)
         colour, depth = frame_arrays(f)
         # 5000 units per metre stored as mm: within half a millimetre, holes kept as holes
         assert np.abs(depth.astype(np.int64) * 5 - tum_units).max() <= 3 and np.array_equal(
             depth == 0, tum_units == 0
         )
-    assert np.array_equal(frame_arrays(shown[0])[0], cv2.imread(str(sorted((TUM / "rgb").glob("*.png"))[0])))
+    assert np.array_equal(frame_arrays(shown[0])[0], imread(str(sorted((TUM / "rgb").glob("*.png"))[0])))
     (folder / "camera_params.json").write_text(
         '{"fx": 520.9, "fy": 521.0, "x_offset": 325.1, "y_offset": 249.7}'
     )
@@ -248,7 +249,7 @@ def hrt1_copy(tmp_path: Path, how: str) -> Path:
     elif how == "unreadable":
         depth[1].write_bytes(b"not a png")
     elif how == "size":
-        cv2.imwrite(str(depth[2]), cv2.imread(str(depth[2]), cv2.IMREAD_UNCHANGED)[:240, :320])
+        cv2.imwrite(str(depth[2]), imread(depth[2], cv2.IMREAD_UNCHANGED)[:240, :320])
     elif how == "8-bit depth":
         cv2.imwrite(str(depth[0]), np.zeros((480, 640), np.uint8))
     elif how == "pose":

@@ -13,6 +13,7 @@ import pytest
 
 from tests.conftest import FIXTURES, procmem_cmd
 from tests.core.scenes import QVGA, table_scene, tilted_normal
+from tests.images import imread
 
 
 def procmem(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
@@ -101,7 +102,7 @@ def test_eval_plane_recovers_the_known_table_and_writes_overlays(tmp_path: Path)
     (row,) = json.loads(done.stdout)["frames"]
     assert row["status"] == "ok" and row["objects"] == 2 and row["hand"]
     assert np.allclose(row["normal"], tilted_normal(), atol=0.01) and abs(row["d"] - 0.8) < 0.01
-    overlay = cv2.imread(row["overlay"])
+    overlay = imread(row["overlay"])
     assert overlay is not None and overlay.shape == bgr.shape
     done = procmem("eval", "plane", "--frames", str(frames), "--out", str(out))
     assert done.returncode == 2 and "--fx" in done.stderr

@@ -11,6 +11,7 @@ from procmem.core.tasks import TASKS
 from procmem.recording.reader import open_recording
 from procmem.wire import codec
 from tests.conftest import ROOT, procmem_cmd
+from tests.images import imread
 
 
 def sim(*args: str) -> subprocess.CompletedProcess[str]:
@@ -97,12 +98,11 @@ def test_a_bundled_recording_regenerates_byte_identical(tmp_path: Path) -> None:
 
 
 def test_contact_sheet_and_benchmark_run(tmp_path: Path) -> None:
-    import cv2
 
     sheet = tmp_path / "sheet.png"
     r = sim("--contact-sheet", str(sheet), "--seed", "2")
     assert r.returncode == 0, r.stderr
-    img = cv2.imread(str(sheet))
+    img = imread(sheet)
     assert img.shape == (4 * 124, 4 * 324, 3)  # a row per task, a colour|depth tile per execution
     r = subprocess.run(
         procmem_cmd("bench", "sim", "--frames", "3", "--size", "320x240"),

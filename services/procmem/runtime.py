@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import ctypes
 import os
+import threading
+import time
 
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -27,6 +29,27 @@ def one_opencv_thread() -> None:
     import cv2
 
     cv2.setNumThreads(1)
+
+
+class Clock:
+    """Time as pacing code sees it: the monotonic clock, the epoch clock, and waiting.
+
+    Capture and replay pace by it, so tests can give them a ``FakeClock``-like stand-in and check
+    deadlines exactly instead of against the wall clock of a loaded machine.
+    """
+
+    def monotonic_ns(self) -> int:
+        return time.monotonic_ns()
+
+    def time_ns(self) -> int:
+        return time.time_ns()
+
+    def wait(self, stop: threading.Event, seconds: float) -> bool:
+        """Wait ``seconds`` or until ``stop`` is set; True if it was set."""
+        return stop.wait(seconds)
+
+
+SYSTEM_CLOCK = Clock()
 
 
 PAD_BYTES = 64 << 20

@@ -45,7 +45,7 @@ def test_peers_link_directly_and_deliver_in_order(bus_cfg) -> None:  # type: ign
         payloads = [bytes([i]) * 300_000 for i in range(20)]  # frame-sized: fragmented, SHM
         for p in payloads:
             sender.put(key, p, "application/octet-stream")
-        got = []
+        got: list[bytes] = []
         while len(got) < len(payloads) and (item := inbox.get(timeout=5.0)) is not None:
             got.append(item[1])
     assert got == payloads

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from procmem.bus import Bus, wait_for
@@ -50,8 +51,8 @@ def execution(seq: int, obj: str, action: str) -> messages.Execution:
     )
 
 
-def teach_and_cue(bus: Bus) -> None:
-    """Demonstrate pour-bottle and toast-bread, then cue the first two steps of toast-bread."""
+def teach(bus: Bus) -> int:
+    """Demonstrate pour-bottle and toast-bread; returns the next execution seq."""
     seq = 0
     for n, task in enumerate(("pour-bottle", "toast-bread")):
         bus.publish(keys.EXECUTION_DEMO, mark(2 * n, "start", task))
@@ -59,29 +60,49 @@ def teach_and_cue(bus: Bus) -> None:
             bus.publish(keys.EXECUTION, execution(seq, obj, action))
             seq += 1
         bus.publish(keys.EXECUTION_DEMO, mark(2 * n + 1, "end", task))
-    bus.publish(keys.EXECUTION_DEMO, mark(4, "reset", "toast-bread"))
-    for obj, action in TASKS["toast-bread"][:2]:
+    return seq
+
+
+def cue(bus: Bus, task: str, steps: int, seq: int, mark_seq: int) -> int:
+    """A reset, then the first ``steps`` executions of ``task``; returns the next execution seq."""
+    bus.publish(keys.EXECUTION_DEMO, mark(mark_seq, "reset", task))
+    for obj, action in TASKS[task][:steps]:
         bus.publish(keys.EXECUTION, execution(seq, obj, action))
         seq += 1
+    return seq
 
 
-def read_lines(proc: subprocess.Popen[str], n: int, timeout_s: float) -> list[str]:
-    """Up to ``n`` lines of ``proc``'s stdout, giving up after ``timeout_s`` (never hangs).
+class Lines:
+    """A process's stdout lines as they come, read by one thread (select() cannot see lines
+    already in the pipe's read buffer); ``take`` never hangs."""
 
-    A reader thread, not select(): select cannot see lines already in the pipe's read buffer.
-    """
-    assert proc.stdout is not None
-    stdout = proc.stdout
-    lines: queue.Queue[str] = queue.Queue()
-    threading.Thread(target=lambda: [lines.put(line) for line in stdout], daemon=True).start()
-    out: list[str] = []
-    deadline = time.monotonic() + timeout_s
-    while len(out) < n and (left := deadline - time.monotonic()) > 0:
-        try:
-            out.append(lines.get(timeout=left))
-        except queue.Empty:
-            break
-    return out
+    def __init__(self, proc: subprocess.Popen[str]) -> None:
+        assert proc.stdout is not None
+        stdout = proc.stdout
+        self.queue: queue.Queue[str] = queue.Queue()
+
+        def pump() -> None:
+            for line in stdout:
+                self.queue.put(line)
+
+        threading.Thread(target=pump, daemon=True).start()
+
+    def take(self, wanted: Callable[[str], bool], n: int, timeout_s: float) -> list[str]:
+        """The next ``n`` lines for which ``wanted`` holds (others are skipped), or fewer at the timeout."""
+        out: list[str] = []
+        deadline = time.monotonic() + timeout_s
+        while len(out) < n and (left := deadline - time.monotonic()) > 0:
+            try:
+                line = self.queue.get(timeout=left)
+            except queue.Empty:
+                break
+            if wanted(line):
+                out.append(line)
+        return out
+
+
+WARM_UP_S = 0.5
+"""How long one warm-up cue waits for the example to print it before cueing again."""
 
 
 def test_subscriber_and_queryable_examples(pipeline: Pipeline, tmp_path: Path) -> None:
@@ -90,18 +111,25 @@ def test_subscriber_and_queryable_examples(pipeline: Pipeline, tmp_path: Path) -
         stdout=subprocess.PIPE,
         text=True,
     )
+    lines = Lines(sub)
     try:
         with Bus(pipeline.cfg, "e2e-examples") as bus:
             probe = bus.publisher(keys.TASK_RECOGNIZED)  # matches only the example's subscriber
             assert wait_for(lambda: probe.matching_status, timeout_s=30), "example never subscribed"
-            time.sleep(1.0)  # the subscription reaches the memory's session a moment after ours
-            teach_and_cue(bus)
-            lines = read_lines(sub, 2, timeout_s=30)
+            # memory hears of the example's subscription a moment after the router: cue pour-bottle
+            # until a recognition reaches the example (those lines are skipped below)
+            seq, marks = cue(bus, "pour-bottle", 1, teach(bus), 4), 5
+            deadline = time.monotonic() + 30
+            while not lines.take(lambda line: True, 1, WARM_UP_S):
+                assert time.monotonic() < deadline, "no recognition ever reached the example"
+                seq, marks = cue(bus, "pour-bottle", 1, seq, marks), marks + 1
+            cue(bus, "toast-bread", 2, seq, marks)
+            got = lines.take(lambda line: line.startswith("toast-bread"), 2, timeout_s=30)
     finally:
         sub.terminate()
         sub.wait(10)
-    assert lines[0].startswith("toast-bread 0.206 next: [['bread', 'move'], ['bread', 'put_down']"), lines
-    assert lines[1] == "toast-bread 0.4349 next: [['bread', 'put_down'], ['toaster', 'push_down']]\n", lines
+    assert got[0].startswith("toast-bread 0.206 next: [['bread', 'move'], ['bread', 'put_down']"), got
+    assert got[1] == "toast-bread 0.4349 next: [['bread', 'put_down'], ['toaster', 'push_down']]\n", got
 
     query = subprocess.run(
         [sys.executable, str(example("query_memory.py", pipeline, tmp_path))],

@@ -35,7 +35,9 @@ def bus_outputs(pipeline: Pipeline, files: list[str], window: int) -> dict[str, 
         opts = ReplayOptions(rate=0.0, lockstep=True, window=window, keys=("frame", "demo/control"))
         for name in files:
             replay(bus, [recording(name)], opts)
-        while (item := inbox.get(timeout=0.2)) is not None:
+        # lockstep returned on memory's last ack; every output it and the stages before it caused
+        # was published before that ack, at the same priority, so it is in the inbox already
+        while (item := inbox.get(timeout=0.0)) is not None:
             out[item[0].removeprefix(bus.key(""))].append(item[1])
     return out
 

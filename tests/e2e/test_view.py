@@ -25,9 +25,9 @@ from procmem.settings import free_port
 from tests.conftest import ROOT, procmem_cmd
 from tests.e2e.conftest import Pipeline
 
-SUBPROTOCOL = "foxglove.sdk.v1"
+SUBPROTOCOL: Any = "foxglove.sdk.v1"
 MESSAGE_DATA = 0x01
-WANTED = {"/procmem/default/color": RawImage, "/procmem/default/hypotheses": ImageAnnotations}
+WANTED: dict[str, Any] = {"/procmem/default/color": RawImage, "/procmem/default/hypotheses": ImageAnnotations}
 REPLAYS = 3
 """Replays of the cue at most: a subscription the server has not applied yet misses a first one."""
 TIMEOUT_S = 60.0
@@ -66,7 +66,13 @@ async def client(port: int, play: Callable[[], None]) -> dict[str, Any]:
             )
         )
         done = threading.Event()
-        player = threading.Thread(target=lambda: [play() for _ in range(REPLAYS) if not done.is_set()])
+
+        def replays() -> None:
+            for _ in range(REPLAYS):
+                if not done.is_set():
+                    play()
+
+        player = threading.Thread(target=replays)
         player.start()
         try:
             while len(got) < len(WANTED):

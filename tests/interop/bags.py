@@ -15,6 +15,7 @@ import numpy as np
 from mcap_ros2.writer import Writer
 
 from tests.conftest import FIXTURES
+from tests.images import imread
 
 SEP = "=" * 80
 TIME = "MSG: builtin_interfaces/Time\n# seconds and nanoseconds since the epoch\nint32 sec\nuint32 nanosec\n"
@@ -88,8 +89,8 @@ def camera_info(stamp_ns: int) -> dict:
 
 def tum_pixels() -> tuple[np.ndarray, np.ndarray]:
     """One real TUM frame at W x H: RGB uint8 and depth uint16 (its 1/5000 m values as mm-ish)."""
-    bgr = cv2.imread(str(next((FIXTURES / "tum" / "rgb").glob("*.png"))), cv2.IMREAD_COLOR)
-    depth = cv2.imread(str(next((FIXTURES / "tum" / "depth").glob("*.png"))), cv2.IMREAD_UNCHANGED)
+    bgr = imread(str(next((FIXTURES / "tum" / "rgb").glob("*.png"))), cv2.IMREAD_COLOR)
+    depth = imread(str(next((FIXTURES / "tum" / "depth").glob("*.png"))), cv2.IMREAD_UNCHANGED)
     rgb = cv2.cvtColor(cv2.resize(bgr, (W, H), interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2RGB)
     return rgb, cv2.resize(depth, (W, H), interpolation=cv2.INTER_NEAREST)
 

@@ -21,10 +21,11 @@ from procmem.adapters.frames import frame_arrays
 from procmem.recording.reader import open_recording
 from procmem.wire import codec
 from tests.conftest import ROOT, procmem_cmd
+from tests.images import imread
 from tests.interop.runs import pipeline_run
 
 TWINS = "/procmem/default"
-PROTOBUF = {
+PROTOBUF: dict[str, Any] = {
     "foxglove.RawImage": RawImage,
     "foxglove.ImageAnnotations": ImageAnnotations,
     "foxglove.Log": Log,
@@ -66,6 +67,7 @@ def twins(path: Path) -> dict[str, list[tuple[int, Any]]]:
     out: dict[str, list[tuple[int, Any]]] = defaultdict(list)
     with open(path, "rb") as stream:
         for schema, channel, message in make_reader(stream).iter_messages(log_time_order=True):
+            assert schema is not None
             if channel.message_encoding == "protobuf":
                 out[channel.topic].append((message.log_time, PROTOBUF[schema.name].FromString(message.data)))
             elif channel.message_encoding == "json":
@@ -209,7 +211,7 @@ def test_the_docs_layout_is_generated_and_shows_only_exported_topics(exported: P
 def test_the_readme_picture_is_drawn_from_an_exported_file() -> None:
     from tests.interop.picture import readme_picture
 
-    committed = cv2.imread(str(ROOT / "docs" / "foxglove-view.png"), cv2.IMREAD_COLOR)
+    committed = imread(ROOT / "docs" / "foxglove-view.png", cv2.IMREAD_COLOR)
     drawn = readme_picture()
     assert drawn.shape == committed.shape
     # Identical with this OpenCV; another version may anti-alias its text a little differently.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -84,7 +85,8 @@ def test_compressed_colour_decodes_png_exactly_and_jpeg_as_opencv_does(bag: bags
     for f, (stamp, fmt, data), (_, rgb) in zip(frames, bag.compressed, bag.colour, strict=True):
         colour, _ = frame_arrays(f)
         assert f.stamp_ns == stamp and f.color_encoding == "bgr8"
-        assert np.array_equal(colour, cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR))
+        decoded = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+        assert decoded is not None and np.array_equal(colour, decoded)
         if fmt == "png":
             assert np.array_equal(colour[..., ::-1], rgb)
         assert (f.fx, f.fy, f.cx, f.cy) == (150.0, 151.0, 80.5, 60.5)
@@ -167,8 +169,9 @@ def test_the_exported_bytes_decode_with_independently_written_definitions(tmp_pa
     frame = recorded(CUE)["frame"][0]
     with open(bag, "rb") as stream:
         reader = make_reader(stream)
-        first = {}
+        first: dict[str, Any] = {}
         for schema, channel, message in reader.iter_messages():
+            assert schema is not None
             first.setdefault(channel.topic, decode[schema.name](message.data))
     colour, info = first["/procmem/default/color/image_raw"], first["/procmem/default/color/camera_info"]
     assert (colour.width, colour.height, colour.encoding, bytes(colour.data)) == (

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from procmem.errors import ConfigError
+from procmem.errors import BAD_INPUT, ConfigError
 from procmem.launcher import LaunchError, interpolate, load_project
-from procmem.launcher.model import Restart, duration_s
+from procmem.launcher.model import ComposeError, Restart, duration_s
 
 ENV = {"SET": "value", "EMPTY": ""}
 
@@ -145,8 +145,18 @@ services:
         ("services:\n  a: {image: only}\n", "no command"),
         ("services: [", "not valid YAML"),
         ("name: x\n", "has no services"),
+        ("services: [a, b]\n", "has no services"),
+        ("services:\n  a: just-a-string\n", "service a must be a mapping"),
+        (
+            "services:\n  a: {command: x, depends_on: {b: 3}}\n  b: {command: x}\n",
+            "service a has a value of the wrong shape",
+        ),
+        ("services:\n  a: {command: x, healthcheck: [1, 2]}\n", "service a has a value of the wrong shape"),
+        ("services:\n  a: {command: x, environment: 7}\n", "service a has a value of the wrong shape"),
+        ("x-procmem: [1]\nservices:\n  a: {command: x}\n", "x-procmem must be a mapping"),
     ],
 )
 def test_bad_compose_files(tmp_path: Path, text: str, message: str) -> None:
-    with pytest.raises(LaunchError, match=message):
+    with pytest.raises(ComposeError, match=message) as raised:
         load_project(write(tmp_path, text), {})
+    assert raised.value.exit_code == BAD_INPUT

@@ -90,8 +90,11 @@ def test_launcher_gates_on_health_restarts_a_killed_service_and_stops_in_reverse
     assert stopping == ["gamma", "beta", "alpha"]
 
 
-def read_until(proc: subprocess.Popen[str], lines: list[str], text: str, timeout_s: float) -> None:
-    """Collect ``proc``'s stdout lines into ``lines`` until one contains ``text``."""
+def read_until(
+    proc: subprocess.Popen[str], lines: list[str], text: str, timeout_s: float
+) -> threading.Thread:
+    """Collect ``proc``'s stdout lines into ``lines`` until one contains ``text``; the returned
+    reader thread goes on collecting until the output ends."""
     found: queue.Queue[bool] = queue.Queue()
 
     def pump() -> None:
@@ -102,8 +105,10 @@ def read_until(proc: subprocess.Popen[str], lines: list[str], text: str, timeout
                 found.put(True)
         found.put(False)
 
-    threading.Thread(target=pump, daemon=True).start()
+    reader = threading.Thread(target=pump, daemon=True)
+    reader.start()
     assert found.get(timeout=timeout_s), f"{text!r} never appeared:\n" + "\n".join(lines)
+    return reader
 
 
 def test_up_command_starts_in_order_and_sigterm_stops_everything(project_env: dict[str, str]) -> None:
@@ -116,14 +121,14 @@ def test_up_command_starts_in_order_and_sigterm_stops_everything(project_env: di
     )
     lines: list[str] = []
     try:
-        read_until(proc, lines, "running; Ctrl-C stops them", timeout_s=60)
+        reader = read_until(proc, lines, "running; Ctrl-C stops them", timeout_s=60)
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(30) == 0
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    time.sleep(0.2)  # the pump thread drains the last lines
+    reader.join(10)  # its output has ended: every line is in
     assert_dependency_order(lines)
     started = [re.search(r"^(\w+) started \(pid (\d+)\)$", line) for line in lines]
     pids = {m[1]: int(m[2]) for m in started if m}

@@ -16,6 +16,7 @@ from procmem.bus import Bus, BusConfig, wait_for
 from procmem.errors import ConfigError, RecordingError
 from procmem.recording.replay import KeyMap, ReplayOptions, parse_remap, replay
 from procmem.wire import messages as m
+from tests.clock import FakeClock
 from tests.conftest import Router, procmem_cmd
 from tests.recording.pipeline import T0, Echo, demo_messages, served, write_recording
 
@@ -57,14 +58,14 @@ def marks(n: int) -> list:
 @pytest.mark.parametrize("rate", [1.0, 4.0])
 def test_rate_keeps_the_recorded_timing(tmp_path: Path, bus_cfg: BusConfig, rate: float) -> None:
     path = write_recording(tmp_path / "a.mcap", marks(11))
+    clock = FakeClock()
+    start = clock.monotonic_ns()
     with sink(bus_cfg, "procmem/test/**") as got, Bus(bus_cfg, "replay") as bus:
-        stats = replay(bus, [path], ReplayOptions(rate=rate))
+        stats = replay(bus, [path], ReplayOptions(rate=rate), clock=clock)
         assert wait_for(lambda: len(got) == 11, 5.0)
-    arrivals = [t - got[0][2] for _, _, t in got]
-    expected = [i * STEP_NS / 1e9 / rate for i in range(11)]
-    tolerance = 0.12  # loose: two cores are shared by many processes
-    assert all(abs(a - e) < tolerance for a, e in zip(arrivals, expected, strict=True)), arrivals
-    assert stats.seconds >= expected[-1] - 0.01
+    # each message after the first is published when its recorded offset, divided by the rate, is due
+    assert clock.wakes == [start + round(i * STEP_NS / rate) for i in range(1, 11)]
+    assert stats.seconds == 10 * STEP_NS / rate / 1e9
 
 
 def test_start_end_keys_namespace_and_remap(tmp_path: Path, bus_cfg: BusConfig) -> None:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import subprocess
-import time
 from typing import Any
 
 import numpy as np
@@ -14,7 +13,7 @@ from procmem.bus import Bus, BusConfig, wait_for
 from procmem.core.classifiers import Forest, LinearOvR
 from procmem.core.recognizer import PerceptionModel, action_dim, object_features
 from procmem.wire import codec, keys, messages
-from tests.conftest import procmem_cmd
+from tests.conftest import procmem_cmd, round_trip
 from tests.core.scenes import qvga_frame, table_scene
 from tests.validate import validate_payload
 
@@ -48,12 +47,6 @@ def tiny_model() -> PerceptionModel:
     return PerceptionModel(objects=objects, actions=Forest(n_estimators=5).fit(X, y))
 
 
-def _round_trip(bus: Bus, key: str) -> None:
-    """A get on ``key``: once it is answered, our earlier subscriptions have reached the router."""
-    for _ in bus._session().get(key, timeout=5.0):
-        pass
-
-
 def run_over_bus(
     bus_cfg: BusConfig,
     router_endpoint: str,
@@ -65,8 +58,9 @@ def run_over_bus(
     """Run ``procmem run SERVICE`` against the router, publish ``inputs`` (plus one garbage
     payload first), and collect the decoded outputs on ``out`` and the acks, validating each.
 
-    Both services publish exactly one output and one ack per valid input; outputs and acks come
-    through separate subscriptions, so their relative arrival order is not guaranteed."""
+    Both services publish exactly one output and then one ack per valid input, and samples reach
+    the inbox in publication order: once the last input's ack is in, so is every output (a
+    duplicate included)."""
     proc = subprocess.Popen(
         procmem_cmd("run", service, "-e", router_endpoint, "--namespace", bus_cfg.namespace, *extra),
         stderr=subprocess.PIPE,
@@ -82,19 +76,14 @@ def run_over_bus(
             inbox = Inbox()
             ack_key = keys.ack_key(bus_cfg.namespace, service)
             bus.subscribe([bus.key(out), ack_key], inbox)
-            _round_trip(bus, ack_key)
+            round_trip(bus, ack_key)
             bus.put(bus.key(inputs[0][0]), b"\x00garbage", codec.encode(inputs[0][1])[1])
             for key, msg in inputs:
                 bus.publish_to(bus.key(key), msg)
-            deadline = time.monotonic() + 60
-            while time.monotonic() < deadline and min(len(acks), len(got)) < len(inputs):
-                item = inbox.get(timeout=0.2)
-                if item is None:
-                    continue
+            while len(acks) < len(inputs) and (item := inbox.get(timeout=60)) is not None:
                 validate_payload(item[1])
                 (acks if item[0] == ack_key else got).append(codec.decode(item[1]))
-            time.sleep(0.3)  # anything extra (a duplicate) would arrive now
-            while (item := inbox.get(timeout=0.1)) is not None:
+            while (item := inbox.get(timeout=0.0)) is not None:  # anything already in, after the last ack
                 (acks if item[0] == ack_key else got).append(codec.decode(item[1]))
     finally:
         proc.terminate()

@@ -26,6 +26,7 @@ from procmem.services import capture
 from procmem.services.sources import Item, McapSource, SimSource, open_source
 from procmem.wire import codec, keys
 from procmem.wire.messages import DemoControl, Frame
+from tests.clock import FakeClock
 from tests.conftest import FIXTURES, Router, procmem_cmd
 
 T0 = 1_700_000_000_000_000_000
@@ -94,17 +95,18 @@ def received(inbox: Inbox) -> dict[str, list[Any]]:
 
 
 class SlowSource:
-    """``frames`` frames due every ``1/fps`` s, each taking ``produce_s`` to make."""
+    """``frames`` frames due every ``1/fps`` s, each taking ``produce_s`` of ``clock`` to make."""
 
     name = "slow"
     dropped = 0
 
-    def __init__(self, frames: int, fps: float, produce_s: float) -> None:
+    def __init__(self, frames: int, fps: float, produce_s: float, clock: FakeClock) -> None:
         self.frames, self.period_ns, self.produce_s = frames, int(1e9 / fps), produce_s
+        self.clock = clock
         self.produced = 0
 
     def _make(self, i: int) -> Frame:
-        time.sleep(self.produce_s)
+        self.clock.advance(self.produce_s)
         self.produced += 1
         return tiny_frame(i)
 
@@ -149,36 +151,35 @@ def test_fps_retimes_a_recording_and_keeps_each_mark_with_its_frame(tmp_path: Pa
 
 def test_deadlines_do_not_drift_when_producing_takes_time() -> None:
     # 30 frames at 50 fps taking 6 ms each: sleeping one period after each frame would end
-    # 29 * 6 = 174 ms late; absolute deadlines end within one render of 580 ms.
-    source = SlowSource(frames=30, fps=50.0, produce_s=0.006)
+    # 29 * 6 = 174 ms late; absolute deadlines put every frame exactly one period after the last.
+    clock = FakeClock()
+    source = SlowSource(frames=30, fps=50.0, produce_s=0.006, clock=clock)
     sent: list[tuple[int, int]] = []
 
     def publish(topic: keys.Topic, msg: Any) -> None:
         if isinstance(msg, Frame):
-            sent.append((int(frame_arrays(msg)[0][0, 0, 0]), time.monotonic_ns()))
+            sent.append((int(frame_arrays(msg)[0][0, 0, 0]), clock.monotonic_ns()))
 
-    capture.stream(source, publish, threading.Event())
-    (first, t_first), (last, t_last) = sent[0], sent[-1]
-    assert last == 29
-    assert abs((t_last - t_first) / 1e6 - (last - first) * 20.0) < 40
+    stats = capture.stream(source, publish, threading.Event(), clock=clock)
+    assert [k for k, _ in sent] == list(range(30)) and stats.late == 0
+    assert [t - sent[0][1] for _, t in sent] == [k * 20_000_000 for k in range(30)]
 
 
 def test_a_source_slower_than_the_rate_is_dropped_and_counted(router: Router) -> None:
-    source = SlowSource(frames=40, fps=100.0, produce_s=0.025)
+    clock = FakeClock()
+    source = SlowSource(frames=40, fps=100.0, produce_s=0.025, clock=clock)
     cfg = BusConfig(connect=(router.endpoint,), namespace="test", qos="live")
     with Bus(BusConfig(connect=(router.endpoint,), namespace="test"), "test") as listener:
         inbox = Inbox()
         listener.subscribe([keys.FRAME.key("test")], inbox)
-        service = capture.CaptureService(source)
+        service = capture.CaptureService(source, clock=clock)
         serve(service, cfg, threading.Event())
         stats = service.stats
         frames = received(inbox).get("frame", [])
-    assert stats.frames == source.produced
-    assert stats.frames + stats.late == 40
-    assert stats.late >= 15, stats  # ~25 ms per frame against 10 ms deadlines: most are skipped
-    assert stats.frames >= 5
-    assert [f.seq for f in frames] == list(range(len(frames)))
-    assert len(frames) == stats.frames
+    # 25 ms per frame against 10 ms deadlines: of every 5 frames due, 3 find their successor due
+    # by the time capture gets to them and are skipped unproduced; the last frame has no successor
+    assert (stats.frames, stats.late) == (17, 23) and source.produced == 17
+    assert [f.seq for f in frames] == list(range(17))
 
 
 def test_the_process_publishes_a_recording_as_a_camera(router: Router, tmp_path: Path) -> None:
@@ -232,8 +233,15 @@ def test_the_live_renderer_process_reports_drops_holds_its_token_and_stops_on_si
         args = ("--source", "sim:sort-toys:3", "--fps", "400", "--report-s", "0.2")
         with capture_process(router, *args) as proc:
             assert wait_for(lambda: "capture" in listener.alive_services(0.5), 20)
-            assert inbox.get(timeout=10) is not None
-            time.sleep(0.5)  # let a few progress lines go by
+            item = inbox.get(timeout=10)
+            assert item is not None
+            first = codec.decode(item[1], item[2]).stamp_ns
+            # wait on the frames themselves until 0.5 s of capture time (2.5 report periods) went by
+            while (item := inbox.get(timeout=10)) is not None and codec.decode(
+                item[1], item[2]
+            ).stamp_ns < first + 500_000_000:
+                pass
+            assert item is not None
             err = sigterm(proc)
         assert proc.returncode == 0, err
         progress = re.findall(r"capture: (\d+) frames \(.*dropped (\d+) late", err)
@@ -316,7 +324,9 @@ def test_loop_replays_a_finite_source_as_one_endless_camera(tmp_path: Path) -> N
     assert marks == [(0, "start", -1), (1, "end", 2), (2, "start", 2)]
 
 
-def first_frames(source: Any, n: int) -> tuple[list[Any], capture.CaptureStats]:
+def first_frames(
+    source: Any, n: int, clock: FakeClock | None = None
+) -> tuple[list[Any], capture.CaptureStats]:
     """What ``stream`` publishes until ``n`` frames went out."""
     stop = threading.Event()
     out: list[Any] = []
@@ -326,7 +336,9 @@ def first_frames(source: Any, n: int) -> tuple[list[Any], capture.CaptureStats]:
         if sum(isinstance(m, Frame) for m in out) == n:
             stop.set()
 
-    return out, capture.stream(source, publish, stop)
+    if clock is None:
+        return out, capture.stream(source, publish, stop)
+    return out, capture.stream(source, publish, stop, clock=clock)
 
 
 def test_the_renderer_is_a_live_source_with_its_demonstration_marks() -> None:
@@ -344,15 +356,21 @@ def test_the_renderer_is_a_live_source_with_its_demonstration_marks() -> None:
 
 
 def test_a_renderer_slower_than_the_rate_drops_frames_instead_of_falling_behind() -> None:
-    out, stats = first_frames(SimSource("sort-toys:3", fps=400.0), 6)
+    clock = FakeClock()
+    source = SimSource("sort-toys:3", fps=400.0)
+    render, rendered = source._render, []
+
+    def slow_render(seq: int) -> Frame:  # a render takes 10 ms, four frame periods at 400 fps
+        clock.advance(0.010)
+        rendered.append(seq)
+        return render(seq)
+
+    source._render = slow_render  # type: ignore[method-assign]
+    out, stats = first_frames(source, 6, clock)
     frames = [m for m in out if isinstance(m, Frame)]
     assert [f.seq for f in frames] == list(range(6))
-    # A render takes longer than 2.5 ms: the frames due meanwhile are skipped (never rendered), so
-    # the frame published last is the one due a render ago, not the 6th of the scenario.
-    assert stats.late >= 1
-    due = stats.elapsed_s * 400
-    longest_render = max(b.stamp_ns - a.stamp_ns for a, b in zip(frames, frames[1:], strict=False)) / 1e9
-    assert due - longest_render * 400 - 3 <= stats.late + stats.frames <= due + 2, (stats, due)
+    # the frames due during a render are skipped, never rendered: capture keeps up with the camera
+    assert rendered == [0, 4, 8, 12, 16, 20] and stats.late == 15
 
 
 @pytest.mark.parametrize(

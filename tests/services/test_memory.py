@@ -17,7 +17,7 @@ from procmem.errors import StoreError
 from procmem.persistence.store import MemoryStore
 from procmem.services.memory import MemoryService
 from procmem.wire import codec, keys, messages
-from tests.conftest import procmem_cmd
+from tests.conftest import procmem_cmd, round_trip
 from tests.validate import validate_message, validate_payload
 
 WATER = list(TASKS["water-flower"])
@@ -141,7 +141,8 @@ def test_acks_wait_for_every_message_voting_emitted(service: MemoryService) -> N
         service.handle(key, msg)
         acks.append(service.ack(key, msg))
     assert acks[:-1] == [None] * (len(stream) - 1)
-    assert (acks[-1].service, acks[-1].frame_seq, acks[-1].controls) == ("memory", 40, 2)
+    last = acks[-1]
+    assert last is not None and (last.service, last.frame_seq, last.controls) == ("memory", 40, 2)
 
 
 def test_queries(service: MemoryService) -> None:
@@ -254,7 +255,7 @@ def test_the_memory_process_learns_recognises_answers_and_survives_sigkill(route
             stream = demo("water-flower", WATER) + demo("toast-bread", TOAST, 10) + cue(TOAST[:3])
             for topic in (keys.EXECUTION, keys.EXECUTION_DEMO):  # declared up front, as voting does
                 bus.publisher(topic)
-            time.sleep(0.3)
+            round_trip(bus, keys.ack_key("test", "memory"))
             for key, msg in stream:
                 bus.publish_to(bus.key(key), msg)
             bus.publish_to(
@@ -297,7 +298,7 @@ def test_voting_and_memory_processes_learn_and_recognise_with_chained_acks(route
     from tests.services.test_voting import demo_labels, observation
 
     pour = list(TASKS["pour-bottle"])
-    streams = []
+    streams: list[tuple[Any, list[tuple[str, Any]]]] = []
     for i, (task, steps) in enumerate((("water-flower", WATER), ("pour-bottle", pour))):
         labels = demo_labels(steps)
         frames = [("observation", observation(n, x)) for n, x in enumerate(labels)]
@@ -331,13 +332,13 @@ def test_voting_and_memory_processes_learn_and_recognise_with_chained_acks(route
     try:
         with Bus(bus_cfg, "test-chain") as bus:
             assert wait_for(lambda: {"memory", "voting"} <= bus.alive_services(0.5), 20)
-            inbox = Inbox()
+            everything = Inbox()
             # One subscription for the outputs and the ack, so they arrive in publication order
             # (each subscription has its own callback thread); keep only what memory publishes.
             outs = {keys.TASK_RECOGNIZED.suffix, keys.PROCEDURE_LEARNED.suffix, "ack/memory"}
-            bus.subscribe([bus.key("**")], inbox)
-            inbox = FilteredInbox(inbox, {bus.key(s) for s in outs})
-            time.sleep(0.3)
+            bus.subscribe([bus.key("**")], everything)
+            inbox = FilteredInbox(everything, {bus.key(s) for s in outs})
+            round_trip(bus, keys.ack_key(bus_cfg.namespace, "memory"))
             controls = 0
             for first, rest in streams:
                 bus.publish_to(bus.key("demo/control"), first)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import subprocess
-import time
 from pathlib import Path
 from typing import Any
 
@@ -141,7 +140,7 @@ def test_repeated_and_out_of_order_observations_are_dropped_and_counted() -> Non
 def test_a_gap_in_seq_numbers_does_not_split_an_execution() -> None:
     service = VotingService(window=3, min_frames=3)
     seqs = [*range(6), *range(30, 36)]
-    stream = [("demo/control", control(0, "start", -1))]
+    stream: list[tuple[str, Any]] = [("demo/control", control(0, "start", -1))]
     stream += [("observation", observation(s, WATER[1])) for s in seqs]
     out = feed(service, [*stream, ("demo/control", control(1, "end", 35))])
     assert [(m.first_seq, m.last_seq, m.frames) for k, m in out if k == "execution"] == [(0, 35, 12)]
@@ -217,13 +216,9 @@ def test_the_voting_process_over_the_bus_publishes_each_execution_once_in_order(
                 bus.publish_to(bus.key(key), msg)
             got: list[tuple[str, Any]] = []
             acks: list[messages.Ack] = []
-            deadline = time.monotonic() + 30
-            while time.monotonic() < deadline and not (
-                acks and acks[-1].controls == 4 and len(got) >= acks[-1].emitted
-            ):
-                item = inbox.get(timeout=0.2)
-                if item is None:
-                    continue
+            # voting acks every message it handled, after publishing what it caused, and samples
+            # reach the inbox in publication order: after the last ack every output is in
+            while len(acks) < len(stream) and (item := inbox.get(timeout=30)) is not None:
                 key, payload, _ = item
                 validate_payload(payload)
                 msg = codec.decode(payload)
@@ -231,8 +226,7 @@ def test_the_voting_process_over_the_bus_publishes_each_execution_once_in_order(
                     acks.append(msg)
                 else:
                     got.append((key.removeprefix(bus.key("")), msg))
-            time.sleep(0.3)  # anything extra (a duplicate) would arrive now
-            while (item := inbox.get(timeout=0.1)) is not None:
+            while (item := inbox.get(timeout=0.0)) is not None:  # anything already in (a duplicate)
                 if item[0] != ack_key:
                     got.append((item[0].removeprefix(bus.key("")), codec.decode(item[1])))
     finally:

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from typing import Any
+
 import msgpack
 import pytest
 
@@ -13,7 +15,7 @@ def test_every_message_type_has_an_example() -> None:
 
 
 @pytest.mark.parametrize("cls", messages.TOP_LEVEL, ids=lambda c: c.SCHEMA)
-def test_round_trip_is_exact(cls: type) -> None:
+def test_round_trip_is_exact(cls: Any) -> None:
     msg = EXAMPLES[cls]
     payload, encoding = codec.encode(msg)
     assert encoding == f"application/msgpack;schema={cls.SCHEMA}/{cls.MAJOR}"

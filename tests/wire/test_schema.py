@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import json
+from typing import Any
 
 import msgpack
 import pytest
@@ -33,7 +34,7 @@ def test_schema_files_are_generated_from_code() -> None:
 
 
 @pytest.mark.parametrize("cls", messages.TOP_LEVEL, ids=lambda c: c.SCHEMA)
-def test_examples_validate_against_their_schema(cls: type) -> None:
+def test_examples_validate_against_their_schema(cls: Any) -> None:
     doc = json.loads((ROOT / "schemas" / f"{cls.SCHEMA}.json").read_text())
     Draft202012Validator.check_schema(doc)
     body = msgpack.unpackb(codec.encode(EXAMPLES[cls])[0])

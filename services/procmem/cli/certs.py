@@ -42,9 +42,11 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from procmem.cli._paths import output_folder
     from procmem.secure.acl import DEFAULT_APP
     from procmem.secure.config import app_identities, write_deployment
 
+    output_folder(args.folder, "DIR")
     apps = tuple(args.app) or (() if args.folder.is_dir() and app_identities(args.folder) else (DEFAULT_APP,))
     hosts = tuple(args.host) if args.host else None
     for line in write_deployment(args.folder, apps, hosts, args.days):

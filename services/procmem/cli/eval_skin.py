@@ -38,17 +38,21 @@ def register(sub: Any) -> None:
 
 def load_pixels(path: str) -> tuple[Any, Any]:
     """(bgr (N, 3) uint8, is_skin (N,) bool) from a UCI-format file."""
+    import warnings
+
     import numpy as np
 
     from procmem.errors import InputError
 
     try:
-        with open(path) as fh:
+        with open(path) as fh, warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # an empty file is reported below, in one line
             rows = np.loadtxt((ln for ln in fh if ln[:1].isdigit()), dtype=np.int64, ndmin=2)
     except (OSError, ValueError) as exc:
         raise InputError(f"cannot read skin pixels from {path}: {exc}") from None
     if (
-        rows.shape[1] != 4
+        rows.size == 0
+        or rows.shape[1] != 4
         or not np.isin(rows[:, 3], (1, 2)).all()
         or rows[:, :3].min() < 0
         or rows[:, :3].max() > 255

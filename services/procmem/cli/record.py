@@ -47,11 +47,13 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from procmem.bus import Bus, bus_config_from_args, stop_on_signals
+    from procmem.cli._paths import output_file
     from procmem.errors import ConfigError
     from procmem.recording.recorder import record
 
     if args.duration is not None and args.duration <= 0:
         raise ConfigError("--duration", args.duration, "must be > 0")
+    output_file(args.output, "-o")
     also = None
     if args.foxglove:
         from procmem.interop.foxglove_export import TwinWriter

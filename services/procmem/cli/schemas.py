@@ -27,7 +27,9 @@ def run(args: argparse.Namespace) -> int:
     from procmem.wire import codec, messages, schema
 
     if args.write:
-        for path in schema.write_all(args.write):
+        from procmem.cli._paths import output_folder
+
+        for path in schema.write_all(str(output_folder(args.write, "--write"))):
             print(path)
         return 0
     for cls in messages.TOP_LEVEL:

@@ -40,6 +40,12 @@ class LaunchError(ProcmemError):
     """A compose file cannot be run, or a service did not start or become healthy."""
 
 
+class ComposeError(LaunchError):
+    """The compose file itself is wrong (unreadable, not YAML, a value of the wrong shape)."""
+
+    exit_code = BAD_INPUT
+
+
 def interpolate(text: str, env: Mapping[str, str]) -> str:
     """Compose interpolation: ``$VAR``, ``${VAR}``, ``${VAR:-default}``, ``${VAR-default}``,
     ``${VAR:?error}``, ``${VAR?error}``, ``${VAR:+alt}``, ``${VAR+alt}`` and ``$$`` for a literal $."""
@@ -56,7 +62,7 @@ def interpolate(text: str, env: Mapping[str, str]) -> str:
             return interpolate(arg, env) if unset else str(value)
         if op.endswith("?"):
             if unset:
-                raise LaunchError(f"required variable {name} is missing a value: {interpolate(arg, env)}")
+                raise ComposeError(f"required variable {name} is missing a value: {interpolate(arg, env)}")
             return str(value)
         return "" if unset else interpolate(arg, env)
 
@@ -122,7 +128,7 @@ def _env_files(value: Any, base: Path) -> dict[str, str]:
         file = base / path
         if not file.exists():
             if required:
-                raise LaunchError(f"env_file {file} does not exist")
+                raise ComposeError(f"env_file {file} does not exist")
             continue
         for line in file.read_text().splitlines():
             line = line.strip()
@@ -223,7 +229,7 @@ class Project:
             return list(self.order)
         unknown = sorted(set(names) - set(self.services))
         if unknown:
-            raise LaunchError(f"no such service: {', '.join(unknown)} (have {', '.join(self.order)})")
+            raise ComposeError(f"no such service: {', '.join(unknown)} (have {', '.join(self.order)})")
         wanted: set[str] = set()
         todo = list(names)
         while todo:
@@ -243,11 +249,11 @@ def _start_order(services: dict[str, ServiceSpec]) -> tuple[str, ...]:
         if state.get(name) == "done":
             return
         if state.get(name) == "visiting":
-            raise LaunchError(f"dependency cycle: {' -> '.join((*path, name))}")
+            raise ComposeError(f"dependency cycle: {' -> '.join((*path, name))}")
         state[name] = "visiting"
         for dep in services[name].depends_on:
             if dep not in services:
-                raise LaunchError(f"service {name} depends on undefined service {dep}")
+                raise ComposeError(f"service {name} depends on undefined service {dep}")
             visit(dep, (*path, name))
         state[name] = "done"
         order.append(name)
@@ -282,7 +288,7 @@ def _service(
     }
     argv = _argv(merged.get("entrypoint")) + _argv(merged.get("command"))
     if not argv:
-        raise LaunchError(f"service {name} has no command (procmem up cannot run an image's default)")
+        raise ComposeError(f"service {name} has no command (procmem up cannot run an image's default)")
     stop_name = str(merged.get("stop_signal", "SIGTERM")).upper()
     try:
         stop_signal = signal.Signals[stop_name if stop_name.startswith("SIG") else f"SIG{stop_name}"]
@@ -301,6 +307,20 @@ def _service(
     )
 
 
+def _checked_service(
+    path: Path, name: str, spec: Any, local_env: dict[str, str], host: Mapping[str, str]
+) -> ServiceSpec:
+    """``_service``, with a value of the wrong shape anywhere in it reported as one line."""
+    if not isinstance(spec, dict | None):
+        raise ComposeError(f"{path}: service {name} must be a mapping, not {type(spec).__name__}")
+    try:
+        return _service(name, spec or {}, local_env, path.parent, host)
+    except (AttributeError, TypeError, ValueError, KeyError) as exc:
+        if isinstance(exc, ProcmemError):
+            raise
+        raise ComposeError(f"{path}: service {name} has a value of the wrong shape ({exc})") from None
+
+
 def load_project(path: str | Path, env: Mapping[str, str] | None = None) -> Project:
     """Read, interpolate (with ``env``, default this process's environment) and resolve a compose file."""
     path = Path(path).resolve()
@@ -308,22 +328,25 @@ def load_project(path: str | Path, env: Mapping[str, str] | None = None) -> Proj
     try:
         raw = yaml.safe_load(path.read_text())
     except OSError as exc:
-        raise LaunchError(f"cannot read {path}: {exc.strerror}") from None
+        raise ComposeError(f"cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ComposeError(f"{path} is not a text file") from None
     except yaml.YAMLError as exc:
-        raise LaunchError(f"{path} is not valid YAML: {str(exc).splitlines()[0]}") from None
+        raise ComposeError(f"{path} is not valid YAML: {str(exc).splitlines()[0]}") from None
     if not isinstance(raw, dict) or not isinstance(raw.get("services"), dict):
-        raise LaunchError(f"{path} has no services")
+        raise ComposeError(f"{path} has no services")
     doc = _interpolate_tree(raw, host)
     local = doc.get(EXTENSION) or {}
+    if not isinstance(local, dict):
+        raise ComposeError(f"{path}: {EXTENSION} must be a mapping")
     local_env = _env_map(local.get("environment"), host)
     services = {
-        name: _service(name, spec or {}, local_env, path.parent, host)
-        for name, spec in doc["services"].items()
+        name: _checked_service(path, name, spec, local_env, host) for name, spec in doc["services"].items()
     }
     for spec in services.values():
         for dep, condition in spec.depends_on.items():
             if condition == "service_healthy" and dep in services and services[dep].healthcheck is None:
-                raise LaunchError(
+                raise ComposeError(
                     f"service {spec.name} waits for {dep} to be healthy, but {dep} has no healthcheck"
                 )
     connect = local.get("connect")

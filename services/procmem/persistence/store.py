@@ -66,6 +66,10 @@ class MemoryStore:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        if self.path.is_file() and self.path.stat().st_size == 0:
+            raise StoreError(
+                f"{self.path}: an empty file, not a procmem memory database (only a missing path makes a new one)"
+            )
         try:
             self._db = sqlite3.connect(self.path, isolation_level=None, check_same_thread=False)
             self._check_or_create()

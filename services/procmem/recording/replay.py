@@ -10,7 +10,6 @@ pipeline has finished with all of it) before the next starts, since frame seqs r
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +18,7 @@ from procmem.bus import Bus
 from procmem.errors import ConfigError, RecordingError
 from procmem.recording.lockstep import AckGate, Stopped, terminal_service
 from procmem.recording.reader import Recording, open_recording
+from procmem.runtime import SYSTEM_CLOCK, Clock
 from procmem.wire import keys
 from procmem.wire.messages import DemoControl, Frame
 
@@ -132,6 +132,7 @@ def replay(
     paths: Iterable[Source],
     options: ReplayOptions = ReplayOptions(),
     stop: threading.Event | None = None,
+    clock: Clock = SYSTEM_CLOCK,
 ) -> ReplayStats:
     """Publish the recordings on ``bus``; returns when done (or when ``stop`` is set)."""
     options.check()
@@ -143,13 +144,13 @@ def replay(
     if options.lockstep:
         stats.terminal = terminal_service(bus, options.ack_from)
         gate = AckGate(bus, stats.terminal, options.stall_timeout_s, stop)
-    began = time.monotonic()
+    began = clock.monotonic_ns()
     try:
         while not stop.is_set():
             for rec in recs:
                 if stop.is_set():
                     break
-                _play(bus, rec, options, keymap, gate, stats, stop)
+                _play(bus, rec, options, keymap, gate, stats, stop, clock)
             stats.passes += 1
             if not options.loop:
                 break
@@ -158,7 +159,7 @@ def replay(
     finally:
         if gate is not None:
             gate.close()
-        stats.seconds = time.monotonic() - began
+        stats.seconds = (clock.monotonic_ns() - began) / 1e9
     return stats
 
 
@@ -170,6 +171,7 @@ def _play(
     gate: AckGate | None,
     stats: ReplayStats,
     stop: threading.Event,
+    clock: Clock,
 ) -> None:
     """One pass over one file."""
     ns = bus.cfg.namespace
@@ -190,10 +192,10 @@ def _play(
                 gate.before_frame(rec.decoded(msg, Frame).seq, options.window)
         elif options.rate > 0:
             if t0 is None:
-                t0 = (time.monotonic(), msg.log_time_ns)
-            due = t0[0] + (msg.log_time_ns - t0[1]) / 1e9 / options.rate
-            delay = due - time.monotonic()
-            if delay > 0 and stop.wait(delay):
+                t0 = (clock.monotonic_ns(), msg.log_time_ns)
+            due = t0[0] + (msg.log_time_ns - t0[1]) / options.rate
+            delay = (due - clock.monotonic_ns()) / 1e9
+            if delay > 0 and clock.wait(stop, delay):
                 return
         topic = keys.topic_for_key(key)
         qos: keys.QosClass = "lossless" if gate is not None or topic is None else topic.qos

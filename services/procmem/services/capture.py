@@ -26,12 +26,12 @@ import dataclasses
 import logging
 import queue
 import threading
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
 from procmem.errors import SchemaError
+from procmem.runtime import SYSTEM_CLOCK, Clock
 from procmem.services.service import Publish, Service
 from procmem.services.sources import SPECS, Item, Source, StandbySource, open_source
 from procmem.wire import keys
@@ -154,6 +154,7 @@ def stream(
     report_s: float = REPORT_S,
     *,
     loop: bool = False,
+    clock: Clock = SYSTEM_CLOCK,
 ) -> CaptureStats:
     """Publish ``source``'s items on their deadlines until it ends or ``stop`` is set.
 
@@ -162,7 +163,7 @@ def stream(
     """
     stats = CaptureStats()
     items = _Lookahead(prefetched(looped(source, loop), stop))
-    clock0, epoch0 = time.monotonic_ns(), time.time_ns()
+    clock0, epoch0 = clock.monotonic_ns(), clock.time_ns()
     schedule0: int | None = None
     next_report = clock0 + int(report_s * 1e9)
     last_frame = -1
@@ -178,12 +179,12 @@ def stream(
         if item.offset_ns is not None:
             successor = items.next_frame_offset() if item.kind == "frame" else None
             if schedule0 is None:
-                schedule0 = time.monotonic_ns() - item.offset_ns
-            elif successor is not None and time.monotonic_ns() >= schedule0 + successor:
+                schedule0 = clock.monotonic_ns() - item.offset_ns
+            elif successor is not None and clock.monotonic_ns() >= schedule0 + successor:
                 stats.late += 1
                 continue
-            wait_ns = schedule0 + item.offset_ns - time.monotonic_ns()
-            if wait_ns > 0 and stop.wait(wait_ns / 1e9):
+            wait_ns = schedule0 + item.offset_ns - clock.monotonic_ns()
+            if wait_ns > 0 and clock.wait(stop, wait_ns / 1e9):
                 break
         try:
             msg = item.produce()
@@ -196,7 +197,7 @@ def stream(
                     exc,
                 )
             continue
-        now = time.monotonic_ns()
+        now = clock.monotonic_ns()
         stamp = epoch0 + (now - clock0)
         if isinstance(msg, Frame):
             publish(keys.FRAME, dataclasses.replace(msg, seq=stats.frames, stamp_ns=stamp))
@@ -210,7 +211,7 @@ def stream(
             stats.elapsed_s, stats.source_dropped = (now - clock0) / 1e9, source.dropped
             log.info("capture: %s", stats.line())
             next_report = now + int(report_s * 1e9)
-    stats.elapsed_s = (time.monotonic_ns() - clock0) / 1e9
+    stats.elapsed_s = (clock.monotonic_ns() - clock0) / 1e9
     stats.source_dropped = source.dropped
     return stats
 
@@ -222,8 +223,10 @@ class CaptureService(Service):
     outputs = (keys.FRAME, keys.DEMO_CONTROL)
     qos = "live"  # a camera does not wait: frames congestion-control DROP unless told otherwise
 
-    def __init__(self, source: Source, report_s: float = REPORT_S, *, loop: bool = False) -> None:
-        self.source, self.report_s, self.loop = source, report_s, loop
+    def __init__(
+        self, source: Source, report_s: float = REPORT_S, *, loop: bool = False, clock: Clock = SYSTEM_CLOCK
+    ) -> None:
+        self.source, self.report_s, self.loop, self.clock = source, report_s, loop, clock
         self.stats = CaptureStats()
 
     @classmethod
@@ -247,7 +250,7 @@ class CaptureService(Service):
     def produce(self, publish: Publish, stop: threading.Event) -> None:
         """Stream the source until it ends; a standby source (``none``) holds the token until stopped."""
         log.info("capture: %s -> %s", self.source.name, keys.FRAME.suffix)
-        self.stats = stream(self.source, publish, stop, self.report_s, loop=self.loop)
+        self.stats = stream(self.source, publish, stop, self.report_s, loop=self.loop, clock=self.clock)
         if isinstance(self.source, StandbySource):
             stop.wait()
         log.info("capture: stopped after %s", self.stats.line())
