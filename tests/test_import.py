@@ -41,6 +41,7 @@ def test_association_is_nearest_unique_and_bounded() -> None:
     assert associate(rgb, [], 0.02) == []
 
 
+@pytest.mark.slow
 def test_tum_folder_imports_with_scale_intrinsics_and_stamps(tmp_path: Path) -> None:
     out = tmp_path / "desk.mcap"
     r = run("tum", str(TUM), "-o", str(out))
@@ -79,6 +80,7 @@ def test_pcl_pairs_import(tmp_path: Path) -> None:
     )
 
 
+@pytest.mark.slow
 def test_imported_frames_replay_on_the_bus(router: Router, tmp_path: Path) -> None:
     out = tmp_path / "desk.mcap"
     assert run("tum", str(TUM), "-o", str(out)).returncode == 0
@@ -118,6 +120,7 @@ def broken_copy(tmp_path: Path, how: str) -> Path:
 
 
 @pytest.mark.parametrize("how", ["missing", "unreadable", "size", "no list"])
+@pytest.mark.slow
 def test_bad_tum_folder_is_one_line_and_leaves_no_file(tmp_path: Path, how: str) -> None:
     folder = broken_copy(tmp_path, how)
     out = tmp_path / "out" / "x.mcap"
@@ -129,6 +132,7 @@ def test_bad_tum_folder_is_one_line_and_leaves_no_file(tmp_path: Path, how: str)
     assert list(out.parent.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_bad_pairs_input_and_unwritable_output(tmp_path: Path) -> None:
     folder = tmp_path / "pcl"
     shutil.copytree(PCL, folder)
@@ -195,6 +199,7 @@ def test_without_a_task_the_recording_is_a_cue(tmp_path: Path) -> None:
     assert shown[1].stamp_ns - shown[0].stamp_ns == round(1e9 / 30)
 
 
+@pytest.mark.slow
 def test_metric_npy_depth_rgb_swapped_colour_and_camera_files(tmp_path: Path) -> None:
     """gqcnn's layout (float metres in .npy of shape (h, w, 1), an autolab .intr and .tf) and UCN's
     camera_params.json, made from the TUM frames."""
@@ -272,6 +277,7 @@ def hrt1_copy(tmp_path: Path, how: str) -> Path:
         ("ok", ("--fps", "0"), "must be positive"),
     ],
 )
+@pytest.mark.slow
 def test_bad_frames_input_is_one_line_and_leaves_no_file(
     tmp_path: Path, how: str, extra: tuple[str, ...], says: str
 ) -> None:
@@ -286,6 +292,7 @@ def test_bad_frames_input_is_one_line_and_leaves_no_file(
     assert list(out.parent.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_integer_depth_needs_its_scale(tmp_path: Path) -> None:
     r = run(
         "frames",

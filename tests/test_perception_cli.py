@@ -15,6 +15,8 @@ from tests.conftest import FIXTURES, procmem_cmd
 from tests.core.scenes import QVGA, table_scene, tilted_normal
 from tests.images import imread
 
+pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
+
 
 def procmem(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
     return subprocess.run(procmem_cmd(*args), capture_output=True, text=True, timeout=timeout)

@@ -7,11 +7,15 @@ import shlex
 import subprocess
 from pathlib import Path
 
+import pytest
+
 from procmem.core.tasks import TASKS
 from procmem.recording.reader import open_recording
 from procmem.wire import codec
 from tests.conftest import ROOT, procmem_cmd
 from tests.images import imread
+
+pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
 
 
 def sim(*args: str) -> subprocess.CompletedProcess[str]:

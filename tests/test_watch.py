@@ -8,6 +8,8 @@ import signal
 import subprocess
 from typing import Any
 
+import pytest
+
 from procmem.bus import Bus, BusConfig, wait_for
 from procmem.cli.watch import key_expr, line
 from procmem.wire import codec, keys, messages
@@ -49,6 +51,7 @@ def encoded(suffix: str, msg: Any) -> tuple[str, bytes, str]:
     return (f"{keys.ROOT}/test/{suffix}", *codec.encode(msg))
 
 
+@pytest.mark.slow
 def test_watch_prints_one_decoded_line_per_message_and_survives_garbage(router: Router) -> None:
     proc = start_watch(router, "--count", "4")
     items = [
@@ -77,6 +80,7 @@ def test_watch_prints_one_decoded_line_per_message_and_survives_garbage(router: 
     assert "DemoControl/1 seq=0 " in mark and "command=start task=pour-bottle frame_seq=-1" in mark
 
 
+@pytest.mark.slow
 def test_watch_json_gives_full_messages(router: Router) -> None:
     proc = start_watch(router, "frame", "--count", "2", "--json")
     frame = EXAMPLES[messages.Frame]
@@ -114,6 +118,7 @@ def test_lines_summarise_bytes_and_long_lists() -> None:
     assert line("k", b"", FRAME_ENCODING).startswith("k REJECTED (")
 
 
+@pytest.mark.slow
 def test_a_bad_key_expression_is_one_line(router: Router) -> None:
     proc = subprocess.run(
         procmem_cmd("watch", "a//b", "-e", router.endpoint), capture_output=True, text=True, timeout=20

@@ -30,6 +30,7 @@ def test_mode_comes_from_the_flag_then_the_environment(monkeypatch: pytest.Monke
         bus_config_from_args(parse([]))
 
 
+@pytest.mark.slow
 def test_peers_link_directly_and_deliver_in_order(bus_cfg) -> None:  # type: ignore[no-untyped-def]
     """Two peers connected to the router find each other (gossip) and get each other's puts.
 

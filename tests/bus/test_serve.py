@@ -20,6 +20,7 @@ OBSERVATION = messages.Observation(
 MARK = messages.DemoControl(seq=0, stamp_ns=1, command="reset", task="t", frame_seq=-1)
 
 
+@pytest.mark.slow
 def test_a_message_of_the_wrong_type_is_rejected_counted_and_the_service_keeps_serving(
     router: Router, bus_cfg: BusConfig
 ) -> None:
@@ -52,6 +53,7 @@ def test_message_on_gives_each_key_its_type() -> None:
 
 
 @pytest.mark.parametrize("process", PROCESSES)
+@pytest.mark.slow
 def test_every_process_is_a_service_run_by_procmem_run(process: str) -> None:
     cls = service_class(process)
     assert cls.name == process

@@ -1,4 +1,4 @@
-"""Cross-check FusionART against artlib 0.1.12 (emart-spec 6.1-6.3): identical labels and weights.
+"""Cross-check FusionART against artlib 0.1.12 (docs/memory.md): identical labels and weights.
 
 Grid on scikit-learn's bundled iris data, several presentation orders. artlib is test-only.
 """
@@ -35,6 +35,7 @@ def _same(ours: FusionART, labels: np.ndarray, weights: list[list[np.ndarray]]) 
 
 
 @pytest.mark.parametrize("order", ORDERS)
+@pytest.mark.slow
 def test_fuzzy_art_single_channel(order: int) -> None:
     x = load_iris().data[_order(order)]
     for rho, alpha, beta in itertools.product(RHOS, ALPHAS, BETAS):
@@ -46,6 +47,7 @@ def test_fuzzy_art_single_channel(order: int) -> None:
 
 
 @pytest.mark.parametrize("order", ORDERS[:2])
+@pytest.mark.slow
 def test_fusion_art_two_channels(order: int) -> None:
     """Sepal | petal channels, gamma (0.5, 0.5); artlib with MT~ and rho - eps gives plain >= search.
 
@@ -66,6 +68,7 @@ def test_fusion_art_two_channels(order: int) -> None:
         np.testing.assert_array_equal(ours.predict([xp[:, 0:2], xp[:, 4:6]], rho=0.0), ref.predict(xp))
 
 
+@pytest.mark.slow
 def test_one_hot_execution_channels() -> None:
     """The F2 layout: one-hot (object, action) pairs; rho = 1 gives one node per distinct pair."""
     rng = np.random.default_rng(7)
@@ -87,7 +90,7 @@ def test_one_hot_execution_channels() -> None:
 
 
 class PlainFuzzyART(artlib.FuzzyART):  # type: ignore[misc,name-defined]
-    """artlib FuzzyART on non-complement-coded inputs (spec 6.3): its own search and learning."""
+    """artlib FuzzyART on non-complement-coded inputs (the F3 case): its own search and learning."""
 
     def prepare_data(self, X: np.ndarray) -> np.ndarray:  # noqa: N803
         return X

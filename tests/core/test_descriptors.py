@@ -1,9 +1,18 @@
 import numpy as np
 import pytest
 
-from procmem.core.descriptors import orientation_histogram, sift_at_centre
+from procmem.core.descriptors import sift_at_centre
 
 RAMP = (np.arange(32) * 7).astype(np.uint8)
+
+
+def orientation_histogram(descriptor: np.ndarray) -> np.ndarray:
+    """The 8-bin orientation histogram of a descriptor, summed over its 4x4 spatial bins.
+
+    OpenCV's layout is (row, column, orientation); orientation bin k covers k*45 degrees with
+    the y axis pointing up (a brightness increase to the right is bin 0, downwards is bin 6).
+    """
+    return np.asarray(descriptor).reshape(4, 4, 8).sum(axis=(0, 1))
 
 
 @pytest.mark.parametrize(

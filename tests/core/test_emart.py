@@ -1,4 +1,4 @@
-"""ProceduralMemory against emart-spec section 5 (golden numbers), readout, noise, repeats, growth."""
+"""ProceduralMemory against the worked example of docs/memory.md (golden numbers), readout, noise, repeats, growth."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ GOLDEN_3 = (0.2883, 0.6085, 0.9644)
 
 @pytest.fixture
 def paper() -> ProceduralMemory:
-    """The paper's four tasks, each learned three times (spec section 5)."""
+    """The paper's four tasks, each learned three times (docs/memory.md, worked example)."""
     mem = ProceduralMemory()
     for _ in range(3):
         for name, seq in TASKS.items():

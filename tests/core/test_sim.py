@@ -87,6 +87,7 @@ def heights(sim: Simulation, depth: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.parametrize("task", list(TASKS))
+@pytest.mark.slow
 def test_ground_truth_masks_stand_above_the_table_in_the_depth(task: str) -> None:
     sim = Simulation(SimConfig(task, seed=1, fps=10, distractors=1))
     checked = 0
@@ -113,6 +114,7 @@ def test_ground_truth_masks_stand_above_the_table_in_the_depth(task: str) -> Non
     assert checked > 10
 
 
+@pytest.mark.slow
 def test_ground_truth_follows_the_execution() -> None:
     sim = Simulation(SimConfig("pour-bottle", seed=2, fps=10))
     moving = []

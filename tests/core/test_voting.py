@@ -1,4 +1,4 @@
-"""Voting core: sequence-level voting (spec 3.6) and the streaming frame-level voter."""
+"""Voting core: sequence-level voting (docs/memory.md, Voting) and the streaming frame-level voter."""
 
 from __future__ import annotations
 

@@ -112,6 +112,7 @@ def flush(open_as: Open) -> Callable[[zenoh.Session, str], None]:
 Flush = Callable[[zenoh.Session, str], None]
 
 
+@pytest.mark.slow
 def test_a_client_without_a_certificate_is_refused(certs: Path, endpoint: str, open_as: Open) -> None:
     open_as("monitor")  # the router is up and takes a client with a certificate
     plain = zenoh.Config()

@@ -64,6 +64,7 @@ def test_an_app_may_not_take_a_service_name_or_a_path(tmp_path: Path, name: str)
         write_deployment(tmp_path, (name,))
 
 
+@pytest.mark.slow
 def test_the_cli_says_what_it_made_and_fails_in_one_line(tmp_path: Path) -> None:
     done = subprocess.run(
         procmem_cmd("certs", str(tmp_path / "c")), capture_output=True, text=True, check=True

@@ -11,6 +11,8 @@ import pytest
 
 from tests.conftest import Router, free_port, procmem_cmd
 
+pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
+
 HEALTH_S = "30"
 
 

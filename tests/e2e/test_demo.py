@@ -10,8 +10,12 @@ import re
 import subprocess
 from pathlib import Path
 
+import pytest
+
 from tests.conftest import ROOT, free_port, procmem_cmd
 from tests.e2e.conftest import launched
+
+pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
 
 TASKS = ("water-flower", "pour-bottle", "sort-toys", "toast-bread")
 ROW = re.compile(r"^(?P<task>[a-z-]+) +(?P<k>\d)  (?P<values>( +\d\.\d{4})+)  (?P<recognised>\S+)$")

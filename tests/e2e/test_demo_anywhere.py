@@ -32,6 +32,7 @@ def test_from_another_directory_the_checkout_and_package_supply_the_inputs(
     assert bundle.compose_file(Path("mine.yaml")) == Path("mine.yaml")
 
 
+@pytest.mark.slow
 def test_the_render_specs_are_the_readme_commands_and_render_the_bundled_files(tmp_path: Path) -> None:
     import shlex
 
@@ -89,6 +90,7 @@ def wheel_venv(tmp: Path) -> Path:
     return python
 
 
+@pytest.mark.slow
 def test_from_an_installed_wheel_it_renders_its_recordings_and_runs(tmp_path: Path) -> None:
     python = wheel_venv(tmp_path)
     where = subprocess.run(

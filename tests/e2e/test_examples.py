@@ -14,11 +14,15 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import pytest
+
 from procmem.bus import Bus, wait_for
 from procmem.core.tasks import TASKS
 from procmem.wire import keys, messages
 from tests.conftest import ROOT
 from tests.e2e.conftest import Pipeline
+
+pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
 
 DEFAULT = "tcp/127.0.0.1:7447"
 

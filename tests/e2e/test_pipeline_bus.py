@@ -6,6 +6,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import pytest
+
 from procmem.bus import Bus, Inbox
 from procmem.core.tasks import TASKS
 from procmem.persistence.models import load_model
@@ -19,6 +21,8 @@ from procmem.services.segmentation import SegmentationService
 from procmem.services.voting import VotingService
 from procmem.wire import codec
 from tests.e2e.conftest import Pipeline, launched, recording
+
+pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
 
 OUTPUTS = ("hypotheses", "observation", "execution", "execution/demo", "task/recognized", "procedure/learned")
 FILES = ["train/pour-bottle-1.mcap", "cue/pour-bottle-cue2.mcap"]

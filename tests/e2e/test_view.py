@@ -17,6 +17,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+import pytest
 import websockets
 from foxglove_schemas_protobuf.ImageAnnotations_pb2 import ImageAnnotations
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
@@ -24,6 +25,8 @@ from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from procmem.settings import free_port
 from tests.conftest import ROOT, procmem_cmd
 from tests.e2e.conftest import Pipeline
+
+pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
 
 SUBPROTOCOL: Any = "foxglove.sdk.v1"
 MESSAGE_DATA = 0x01

@@ -76,6 +76,7 @@ def twins(path: Path) -> dict[str, list[tuple[int, Any]]]:
     return out
 
 
+@pytest.mark.slow
 def test_images_equal_the_frames_and_boxes_the_hypotheses(run: Path, exported: Path) -> None:
     src, got = source(run), twins(exported)
     frames = src["frame"]
@@ -169,6 +170,7 @@ def test_every_original_channel_and_message_is_kept_byte_for_byte(run: Path, exp
         assert [m.payload for m in rec.messages()] == [m[4] for m in mine]
 
 
+@pytest.mark.slow
 def test_exporting_is_deterministic_and_an_exported_file_exports_the_same(exported: Path) -> None:
     again = exported.with_name("again.mcap")
     assert subprocess.run(procmem_cmd("export", "foxglove", str(exported), "-o", str(again))).returncode == 0
@@ -208,6 +210,7 @@ def test_the_docs_layout_is_generated_and_shows_only_exported_topics(exported: P
     assert {f"{TWINS}/color", f"{TWINS}/depth", f"{TWINS}/hypotheses", f"{TWINS}/log"} <= shown
 
 
+@pytest.mark.slow
 def test_the_readme_picture_is_drawn_from_an_exported_file() -> None:
     from tests.interop.picture import readme_picture
 

@@ -7,6 +7,8 @@ import shlex
 import subprocess
 from pathlib import Path
 
+import pytest
+
 from tests.conftest import ROOT, procmem_cmd
 
 SECTION = "## Foxglove and ROS 2"
@@ -25,6 +27,7 @@ def test_the_section_has_its_recipes() -> None:
     assert ["export", "foxglove"] in verbs and ["import", "rosbag2"] in verbs and ["export", "ros2"] in verbs
 
 
+@pytest.mark.slow
 def test_every_recipe_runs_as_written(tmp_path: Path) -> None:
     for line in recipes():
         args = shlex.split(line.replace("/tmp/", f"{tmp_path}/"))[1:]

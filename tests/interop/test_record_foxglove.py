@@ -6,6 +6,7 @@ import signal
 import subprocess
 from pathlib import Path
 
+import pytest
 from mcap.reader import make_reader
 
 from procmem.bus import Bus, BusConfig, wait_for
@@ -13,6 +14,8 @@ from procmem.recording.replay import ReplayOptions, replay
 from tests.conftest import Router, procmem_cmd
 from tests.interop.runs import pipeline_run
 from tests.recording.test_record import ENV, readable
+
+pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
 
 
 def messages(path: Path, twins: bool) -> list[tuple[str, int, bytes]]:

@@ -19,6 +19,8 @@ from procmem.wire import codec
 from tests.conftest import ROOT, procmem_cmd
 from tests.interop import bags
 
+pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
+
 CUE = ROOT / "recordings" / "cue" / "pour-bottle-cue2.mcap"
 RAW = ("--color", bags.COLOUR, "--depth", bags.DEPTH, "--camera-info", bags.INFO)
 

@@ -5,7 +5,11 @@ from __future__ import annotations
 import socket
 import subprocess
 
+import pytest
+
 from tests.conftest import procmem_cmd
+
+pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
 
 
 def test_a_port_in_use_is_one_line() -> None:

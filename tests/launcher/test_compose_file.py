@@ -92,6 +92,7 @@ def test_local_run_resolves_to_loopback_and_interpolates_the_source() -> None:
     assert custom.connect == ("tcp/127.0.0.1:7500",)
 
 
+@pytest.mark.slow
 def test_dry_run_prints_the_local_plan() -> None:
     done = subprocess.run(
         procmem_cmd("up", "-f", str(COMPOSE), "--dry-run", "voting"),

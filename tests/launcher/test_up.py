@@ -56,6 +56,7 @@ def assert_dependency_order(lines: list[str]) -> None:
     assert index(lines, "beta alive") < index(lines, "gamma started (pid")
 
 
+@pytest.mark.slow
 def test_launcher_gates_on_health_restarts_a_killed_service_and_stops_in_reverse(
     project_env: dict[str, str],
 ) -> None:
@@ -111,6 +112,7 @@ def read_until(
     return reader
 
 
+@pytest.mark.slow
 def test_up_command_starts_in_order_and_sigterm_stops_everything(project_env: dict[str, str]) -> None:
     proc = subprocess.Popen(
         procmem_cmd("up", "-f", str(PROJECT), "--timeout", "30"),
@@ -138,6 +140,7 @@ def test_up_command_starts_in_order_and_sigterm_stops_everything(project_env: di
     assert stopping == ["gamma", "beta", "alpha"]
 
 
+@pytest.mark.slow
 def test_port_in_use_is_one_clear_line(project_env: dict[str, str], router: Router) -> None:
     env = {**project_env, "TEST_PORT": str(router.port)}
     done = subprocess.run(
@@ -162,6 +165,7 @@ def test_services_already_on_the_bus_are_refused(project_env: dict[str, str], ro
     assert up.status() == {}
 
 
+@pytest.mark.slow
 def test_api_raises_launch_error_and_leaves_nothing_running(
     project_env: dict[str, str], router: Router
 ) -> None:
@@ -174,6 +178,7 @@ def test_api_raises_launch_error_and_leaves_nothing_running(
     assert list(up.status()) == ["router", "setup"]
 
 
+@pytest.mark.slow
 def test_abort_on_exit_and_stop_grace_period(tmp_path: Path) -> None:
     compose = tmp_path / "compose.yaml"
     compose.write_text(
@@ -203,6 +208,7 @@ services:
     )
 
 
+@pytest.mark.slow
 def test_health_command(router: Router) -> None:
     def health(*args: str) -> subprocess.CompletedProcess[str]:
         return subprocess.run(

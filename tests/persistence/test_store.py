@@ -91,6 +91,7 @@ def test_inconsistent_procedures_are_reported(tmp_path: Path) -> None:
         replay(MemoryStore(path), ProceduralMemory())
 
 
+@pytest.mark.slow
 def test_export_import_round_trip_through_the_cli(tmp_path: Path) -> None:
     import json
     import subprocess

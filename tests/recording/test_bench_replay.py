@@ -6,7 +6,11 @@ import json
 import os
 import subprocess
 
+import pytest
+
 from tests.conftest import procmem_cmd
+
+pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
 
 
 def test_bench_replay_reports_every_figure() -> None:

@@ -52,6 +52,7 @@ def damaged(tmp_path: Path, kind: str) -> Path:
 
 @pytest.mark.parametrize("command", ["info", "replay"])
 @pytest.mark.parametrize("kind", ["truncated", "corrupt", "not-mcap", "missing"])
+@pytest.mark.slow
 def test_bad_files_give_one_line_and_exit_2(router: Router, tmp_path: Path, kind: str, command: str) -> None:
     path = damaged(tmp_path, kind)
     args = [command, str(path)] + (["--rate", "0", "-e", router.endpoint] if command == "replay" else [])

@@ -20,6 +20,7 @@ def expected_order(items: list) -> list[tuple[str, int]]:
 
 
 @pytest.mark.parametrize("window", [1, 4])
+@pytest.mark.slow
 def test_lockstep_delivers_every_message_in_order_run_after_run(
     tmp_path: Path, bus_cfg: BusConfig, window: int
 ) -> None:
@@ -38,6 +39,7 @@ def test_lockstep_delivers_every_message_in_order_run_after_run(
 
 
 @pytest.mark.parametrize("window", [1, 3])
+@pytest.mark.slow
 def test_frames_wait_for_acks_and_a_stall_names_the_service_and_frame(
     tmp_path: Path, bus_cfg: BusConfig, window: int
 ) -> None:
@@ -58,6 +60,7 @@ def test_lockstep_needs_a_live_terminal(tmp_path: Path, bus_cfg: BusConfig) -> N
         replay(bus, [path], ReplayOptions(lockstep=True))
 
 
+@pytest.mark.slow
 def test_served_service_rejects_bad_payloads_counts_them_and_keeps_serving(bus_cfg: BusConfig) -> None:
     echo = Echo()
     key = f"procmem/{bus_cfg.namespace}/frame"

@@ -10,6 +10,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+import pytest
+
 from procmem.bus import Bus, BusConfig, wait_for
 from procmem.errors import RecordingError
 from procmem.recording.reader import open_recording
@@ -17,6 +19,8 @@ from procmem.wire import codec, schema
 from procmem.wire import messages as m
 from tests.conftest import Router, procmem_cmd
 from tests.recording.pipeline import frame
+
+pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
 
 ENV = {**os.environ, "PROCMEM_LOG": "warning"}
 

@@ -56,6 +56,7 @@ def marks(n: int) -> list:
 
 
 @pytest.mark.parametrize("rate", [1.0, 4.0])
+@pytest.mark.slow
 def test_rate_keeps_the_recorded_timing(tmp_path: Path, bus_cfg: BusConfig, rate: float) -> None:
     path = write_recording(tmp_path / "a.mcap", marks(11))
     clock = FakeClock()
@@ -68,6 +69,7 @@ def test_rate_keeps_the_recorded_timing(tmp_path: Path, bus_cfg: BusConfig, rate
     assert stats.seconds == 10 * STEP_NS / rate / 1e9
 
 
+@pytest.mark.slow
 def test_start_end_keys_namespace_and_remap(tmp_path: Path, bus_cfg: BusConfig) -> None:
     items = demo_messages(30)  # frames every 10 ms from T0 + 10 ms, marks at T0
     path = write_recording(tmp_path / "a.mcap", items)
@@ -95,6 +97,7 @@ def test_key_map_rules() -> None:
         parse_remap("frame")
 
 
+@pytest.mark.slow
 def test_loop_replays_again_until_stopped(tmp_path: Path, bus_cfg: BusConfig) -> None:
     path = write_recording(tmp_path / "a.mcap", marks(5))
     stop = threading.Event()
@@ -123,6 +126,7 @@ def test_truncated_files_need_allow_truncated(tmp_path: Path, bus_cfg: BusConfig
     assert 0 < stats.messages < 200
 
 
+@pytest.mark.slow
 def test_cli_lockstep_replay(router: Router, tmp_path: Path, bus_cfg: BusConfig) -> None:
     items = demo_messages(20)
     path = write_recording(tmp_path / "a.mcap", items)

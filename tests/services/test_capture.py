@@ -165,6 +165,7 @@ def test_deadlines_do_not_drift_when_producing_takes_time() -> None:
     assert [t - sent[0][1] for _, t in sent] == [k * 20_000_000 for k in range(30)]
 
 
+@pytest.mark.slow
 def test_a_source_slower_than_the_rate_is_dropped_and_counted(router: Router) -> None:
     clock = FakeClock()
     source = SlowSource(frames=40, fps=100.0, produce_s=0.025, clock=clock)
@@ -182,6 +183,7 @@ def test_a_source_slower_than_the_rate_is_dropped_and_counted(router: Router) ->
     assert [f.seq for f in frames] == list(range(17))
 
 
+@pytest.mark.slow
 def test_the_process_publishes_a_recording_as_a_camera(router: Router, tmp_path: Path) -> None:
     path = write_demo(tmp_path / "demo.mcap", 20, 20.0)
     with Bus(BusConfig(connect=(router.endpoint,), namespace="test"), "test") as listener:
@@ -224,6 +226,7 @@ def test_sources_without_marks_start_with_a_reset(tmp_path: Path) -> None:
     assert [f.seq for f in out[1:]] == [0, 1, 2]
 
 
+@pytest.mark.slow
 def test_the_live_renderer_process_reports_drops_holds_its_token_and_stops_on_sigterm(
     router: Router,
 ) -> None:
@@ -254,6 +257,7 @@ def test_the_live_renderer_process_reports_drops_holds_its_token_and_stops_on_si
 
 
 @pytest.mark.skipif(importlib.util.find_spec("pyrealsense2") is not None, reason="pyrealsense2 is installed")
+@pytest.mark.slow
 def test_realsense_without_its_package_says_so_in_one_line() -> None:
     proc = subprocess.run(
         procmem_cmd("run", "capture", "--source", "realsense"), capture_output=True, text=True, timeout=30
@@ -268,6 +272,7 @@ def test_realsense_without_its_package_says_so_in_one_line() -> None:
     ("spec", "message"),
     [("webcam", "invalid --source 'webcam'"), ("mcap:/nonexistent.mcap", "/nonexistent.mcap: no such file")],
 )
+@pytest.mark.slow
 def test_bad_sources_fail_in_one_line(spec: str, message: str) -> None:
     proc = subprocess.run(
         procmem_cmd("run", "capture", "--source", spec), capture_output=True, text=True, timeout=30
@@ -382,6 +387,7 @@ def test_bad_sim_specs_are_config_errors(spec: str, message: str) -> None:
         open_source(spec)
 
 
+@pytest.mark.slow
 def test_the_process_publishes_a_tum_folder_as_a_camera(router: Router) -> None:
     with Bus(BusConfig(connect=(router.endpoint,), namespace="test"), "test") as listener:
         inbox = Inbox()
@@ -430,6 +436,7 @@ def test_an_undecodable_recorded_frame_is_skipped_and_counted(tmp_path: Path) ->
     assert "1 undecodable" in stats.line()
 
 
+@pytest.mark.slow
 def test_a_standby_camera_holds_its_token_publishes_nothing_and_stops_on_sigterm(router: Router) -> None:
     with Bus(BusConfig(connect=(router.endpoint,), namespace="test"), "test") as listener:
         inbox = Inbox()

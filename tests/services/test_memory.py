@@ -169,6 +169,7 @@ def test_queries(service: MemoryService) -> None:
         validate_message(m)
 
 
+@pytest.mark.slow
 def test_corrupt_database_is_a_one_line_start_up_error(tmp_path: Path) -> None:
     db = tmp_path / "bad.sqlite3"
     db.write_bytes(b"garbage" * 200)
@@ -237,6 +238,7 @@ def collect(inbox: Any, bus: Bus, done: Any, timeout: float = 30) -> list[tuple[
     return got
 
 
+@pytest.mark.slow
 def test_the_memory_process_learns_recognises_answers_and_survives_sigkill(router, bus_cfg, tmp_path) -> None:  # type: ignore[no-untyped-def]
     db = tmp_path / "memory.sqlite3"
     proc = start(router, db)
@@ -288,6 +290,7 @@ def test_the_memory_process_learns_recognises_answers_and_survives_sigkill(route
     assert proc.returncode == 0, err
 
 
+@pytest.mark.slow
 def test_voting_and_memory_processes_learn_and_recognise_with_chained_acks(router, bus_cfg, tmp_path) -> None:  # type: ignore[no-untyped-def]
     """Observations -> voting -> memory over the bus; memory's Ack carries voting's watermark.
 

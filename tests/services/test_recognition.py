@@ -85,6 +85,7 @@ def test_model_round_trip_and_clear_errors(tmp_path):
         load_model(tmp_path / "other.npz")
 
 
+@pytest.mark.slow
 def test_the_recognition_process_over_the_bus(router, bus_cfg, tmp_path):
     path = tmp_path / "m.npz"
     save_model(tiny_model(), path)

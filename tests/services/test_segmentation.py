@@ -1,3 +1,5 @@
+import pytest
+
 from procmem.services.segmentation import SegmentationService
 from procmem.wire import keys, messages
 from tests.services.perception import assert_start_up_error, blank_frame, run_over_bus, scene_frame
@@ -20,6 +22,7 @@ def test_handle_gives_one_valid_hypotheses_per_frame_with_status():
     )
 
 
+@pytest.mark.slow
 def test_the_segmentation_process_over_the_bus(router, bus_cfg):
     frames = [scene_frame(0), scene_frame(1, shift=3), blank_frame(2), scene_frame(3, shift=-4)]
     expected = [SegmentationService().handle("frame", f)[0][1] for f in frames]

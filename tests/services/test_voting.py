@@ -185,6 +185,7 @@ def reply_of(bus: Bus, key: str) -> Any:
     return None
 
 
+@pytest.mark.slow
 def test_the_voting_process_over_the_bus_publishes_each_execution_once_in_order(router, bus_cfg) -> None:  # type: ignore[no-untyped-def]
     stream = demo_stream(WATER, flip_every=7) + demo_stream(WATER[1:])
     expected = feed(VotingService(window=5, min_frames=4), stream)
@@ -277,6 +278,7 @@ def eval_json(*args: str) -> dict[str, Any]:
     return dict(json.loads(done.stdout))
 
 
+@pytest.mark.slow
 def test_eval_executions_scores_recordings_against_their_truth(tmp_path: Path) -> None:
     write_recording(tmp_path / "a-clean.mcap", [(None, 8), *((s, 12) for s in WATER), (None, 8)])
     # a real 2-frame execution is below the minimum: voting drops it, so the sequence is not exact

@@ -13,7 +13,7 @@ Measured in one run, on a free loopback port, with the services of compose.yaml:
   each frame's capture stamp to its Observation, and to an Execution from the stamp of its last
   frame (that includes the voter's end-of-execution delay), p50/p99; frames lost on the way;
 * resident memory (VmRSS) of every service at the end of the live run (``--live-s``; 300 s by
-  default, the issue's "after a 5-minute run").
+  default, a long enough run for the heap to settle).
 
 Examples::
 

@@ -15,7 +15,7 @@ name: ``N.png``/``N_depth.png``, ``N_rgb.*``/``N_depth.*`` or ``N-color.*``/``N-
 is uint16 in ``--depth-scale`` units per metre (default 1000, mm; TUM uses 5000). Intrinsics come
 from the flags, or from a ``camera_params.json`` next to the frames (UCN format: fx, fy,
 x_offset, y_offset). Per frame it prints the plane inlier fraction, the normal and the number
-of object and hand hypotheses, and writes ``<name>-plane.png`` into ``--out``: table inliers
+of object and hand hypotheses, and with ``--out DIR`` writes ``<name>-plane.png`` there: table inliers
 tinted green, objects boxed in yellow, the hand boxed in magenta.
 """
 
@@ -42,9 +42,7 @@ def register(sub: Any) -> None:
     p.add_argument("--depth-scale", type=float, default=1000.0, help="depth units per metre (default 1000)")
     for name in ("fx", "fy", "cx", "cy"):
         p.add_argument(f"--{name}", type=float, help=f"intrinsic {name} in pixels")
-    p.add_argument(
-        "--out", default="plane-overlays", metavar="DIR", help="overlay folder (default plane-overlays)"
-    )
+    p.add_argument("--out", metavar="DIR", help="write an overlay image per frame into DIR (default: none)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -122,8 +120,9 @@ def run(args: argparse.Namespace) -> int:
     from procmem.core.segment import segment
     from procmem.errors import InputError
 
-    out_dir = Path(args.out)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = Path(args.out) if args.out else None
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
     for frames in args.frames:
         path = Path(frames)
@@ -138,8 +137,9 @@ def run(args: argparse.Namespace) -> int:
                     f"{colour} / {depth_path}: need a colour image and a same-size uint16 depth image"
                 )
             seg = segment(bgr, depth.astype(np.float32) / np.float32(args.depth_scale), intr)
-            name = colour.stem
-            cv2.imwrite(str(out_dir / f"{name}-plane.png"), overlay(bgr, seg))
+            drawn = None if out_dir is None else out_dir / f"{colour.stem}-plane.png"
+            if drawn is not None:
+                cv2.imwrite(str(drawn), overlay(bgr, seg))
             rows.append(
                 {
                     "frame": str(colour),
@@ -149,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
                     "d": round(seg.plane.d, 4) if seg.plane else None,
                     "objects": len(seg.objects),
                     "hand": seg.hand is not None,
-                    "overlay": str(out_dir / f"{name}-plane.png"),
+                    "overlay": None if drawn is None else str(drawn),
                 }
             )
     if args.json:

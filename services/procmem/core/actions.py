@@ -10,7 +10,7 @@ the past second, the hand's rise and fall, its peak and lowest speeds and net di
 the object's rise and fall (a carry that has come to rest still shows its lift); and the hand's
 path while carrying the tracked object (a grasp comes before any carry: the end of a put-down,
 the hand slowing over the spot, looked like a grasp's end). The hand's
-SIFT is left out: a random forest on these reached 0.82 held-out action accuracy, 0.81 with it.
+SIFT is left out: it did not help (docs/perception.md, "Why not the SVMs").
 
 The tracker also follows the acted-on object (``choose_target``) and accumulates its class
 scores (``target_label``) while it follows it; a carried object that vanishes keeps its class
@@ -48,10 +48,16 @@ CARRIED_STEP = 0.01
 """Hand motion (m) in one frame with the held object followed that makes it carried."""
 QVGA_FOCAL = 285.17
 """The sim camera's focal length at 320x240 (PrimeSense Carmine); the unit of ``metric_size``."""
+QVGA_WIDTH = 320
+"""The image width ``QVGA_FOCAL`` is for."""
+SIZE_MIN_DEPTH = 0.05
+"""Metres: the least depth ``metric_size`` scales by (a centroid without depth still has a size)."""
+NO_TARGET_DISTANCE = 0.5
+"""Hand-object distance (m) in the features when there is no target: beyond any held object."""
 LOST_FRAMES = 30
 """Frames (3 s at 10 fps) for which a carried object that vanished keeps its class aside for
 when it reappears (a lifted bottle joins the arm's region or hides behind the hand for a whole
-move). Demos exact 9/12 with 15 frames, 10/12 with 30 (docs/perception.md)."""
+move); chosen by measurement (docs/perception.md)."""
 FOLLOW_DISTANCE = 0.05
 """How far (m) a held object's centroid may be from where it was, or was carried to, a frame later."""
 
@@ -121,8 +127,8 @@ def _angle_change(a: float, b: float) -> float:
 
 def metric_size(h: Hypothesis, image_width: int) -> float:
     """sqrt(pixel area) at the region's depth in metres, with the sim camera's focal length."""
-    z = max(h.centroid[2], 0.05)
-    return float(np.sqrt(max(h.area, 1)) * z * (320.0 / max(image_width, 1)) / QVGA_FOCAL)
+    z = max(h.centroid[2], SIZE_MIN_DEPTH)
+    return float(np.sqrt(max(h.area, 1)) * z * (QVGA_WIDTH / max(image_width, 1)) / QVGA_FOCAL)
 
 
 class ActionTracker:
@@ -242,7 +248,7 @@ class ActionTracker:
         oc = np.asarray(obj.centroid, np.float64) if obj is not None else None
         top = obj.height if obj is not None else 0.0
         angle = obj.angle if obj is not None else 0.0
-        dist = float(np.linalg.norm(c - oc)) if oc is not None else 0.5
+        dist = float(np.linalg.norm(c - oc)) if oc is not None else NO_TARGET_DISTANCE
         prev = self._past[-1] if self._past else None
         window = min(WINDOW, len(self._past))
         first = self._past[-window] if self._past else None

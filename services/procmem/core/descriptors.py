@@ -41,12 +41,3 @@ def sift_at_centre(patches: np.ndarray) -> np.ndarray:
     if desc is None or len(kept) != n:
         raise ValueError(f"SIFT kept {0 if desc is None else len(kept)} of {n} keypoints")
     return (desc / SCALE).astype(np.float32)
-
-
-def orientation_histogram(descriptor: np.ndarray) -> np.ndarray:
-    """The 8-bin orientation histogram of a descriptor, summed over its 4x4 spatial bins.
-
-    OpenCV's layout is (row, column, orientation); orientation bin k covers k*45 degrees with
-    the y axis pointing up (a brightness increase to the right is bin 0, downwards is bin 6).
-    """
-    return np.asarray(descriptor).reshape(4, 4, 8).sum(axis=(0, 1))

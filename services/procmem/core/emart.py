@@ -1,4 +1,4 @@
-"""EM-ART procedural memory (paper Section III, emart-spec section 3): F1 -> F2 -> F3.
+"""EM-ART procedural memory (the paper's Section III; docs/memory.md, "The algorithm"): F1 -> F2 -> F3.
 
 F1 holds an execution as two one-hot channels (object, action), complement coded; F2 has one node
 per distinct execution (rho = 1); F3 has one node per procedure, whose weight is the recency
@@ -8,8 +8,8 @@ label adds an input to its channel (0 in every stored weight), a new F2 node add
 F3 (0 in every stored procedure). A repeated execution inside one procedure excludes the nodes
 already active in it, so it gets a duplicate F2 node instead of erasing the earlier step.
 
-Recall modes (spec 3.3): ``seed`` (mode A, the paper's plain cue: T = |y ^ w| / (alpha + |w|),
-reproducing spec section 5), ``ordered`` (mode B: complement-coded values with (0, 0) "don't
+Recall modes (docs/memory.md): ``seed`` (mode A, the paper's plain cue: T = |y ^ w| / (alpha + |w|),
+reproducing the worked example of docs/memory.md), ``ordered`` (mode B: complement-coded values with (0, 0) "don't
 care" for inactive nodes and per-candidate padding of the cue, which ranks true prefixes first)
 and ``prefix`` (mode B in the cue's frame: each procedure's first steps are rescaled so that its
 step n weighs 1 like the cue's newest, so a step found one position off costs the same in a long
@@ -58,7 +58,7 @@ class RecallCandidate:
 
 
 class ProceduralMemory:
-    """The EM-ART of the paper. Parameters default to emart-spec section 4.
+    """The EM-ART of the paper. Parameters default to docs/memory.md's (the paper gives none).
 
     ``mode``, ``horizon`` and ``vote`` shape recall (module docstring); ``threshold`` is the
     familiarity below which a cue counts as a task never demonstrated (``known``); ``episodes``
@@ -189,13 +189,13 @@ class ProceduralMemory:
         )
 
     def _gradient(self, n: int) -> np.ndarray:
-        """(1 - tau)^(n - t) for steps t = 1..n, multiplied out one step at a time as spec 3.2 does."""
+        """(1 - tau)^(n - t) for steps t = 1..n, multiplied out one step at a time as the encoding does."""
         steps = np.full(n, 1.0 - self.tau)
         steps[:1] = 1.0
         return np.cumprod(steps)[::-1]
 
     def _encode(self, nodes: Sequence[int]) -> np.ndarray:
-        """The recency gradient over F2 (spec 3.2) for distinct nodes (repeats got their own)."""
+        """The recency gradient over F2 for distinct nodes (repeats got their own)."""
         y = np.zeros(self.n_executions)
         y[list(nodes)] = self._gradient(len(nodes))
         return y
@@ -270,7 +270,7 @@ class ProceduralMemory:
         return j
 
     def consolidate(self, sequences: Sequence[Sequence[Sequence[str]]], name: str | None = None) -> int:
-        """Vote over repeated demonstrations (spec 3.6), then store the voted sequence.
+        """Vote over repeated demonstrations (``vote_sequences``), then store the voted sequence.
 
         When ``name`` already names a procedure, that procedure is re-encoded with the voted
         sequence (one F3 node per name, its count = the demonstrations voted over). With
@@ -294,7 +294,7 @@ class ProceduralMemory:
         return j
 
     def _prune(self) -> None:
-        """Forgetting (spec 3.7): drop F2 nodes whose confidence fell below theta, and their F3 inputs."""
+        """Forgetting (off by default; docs/memory.md): drop F2 nodes whose confidence fell below theta, and their F3 inputs."""
         weak = np.flatnonzero(self.confidence_ < self.theta)
         if weak.size:
             self.f2_.delete_nodes(weak)
@@ -353,7 +353,7 @@ class ProceduralMemory:
         if mode == "prefix":
             n = len(nodes)
             stored = w > EPS
-            with np.errstate(divide="ignore"):  # position recovery (spec 3.4): steps before the last
+            with np.errstate(divide="ignore"):  # position recovery: k = round(ln w / ln(1 - tau)) steps before the last
                 back = np.rint(np.log(np.where(stored, w, 1.0)) / np.log(1.0 - self.tau)).astype(np.int64)
             ahead = n - lengths.astype(np.int64) + back  # steps before the cue's newest; < 0: after it
             seen = stored & (ahead >= 0)
@@ -462,7 +462,7 @@ class ProceduralMemory:
         return self.f2_.search(self._f1(o, a)) >= 0
 
     def _readout(self, procedure_id: int) -> list[int]:
-        """F3 -> F2 readout (spec 3.4): ascending activation = chronological."""
+        """F3 -> F2 readout: ascending activation = chronological."""
         if not 0 <= procedure_id < self.n_procedures:
             raise KeyError(f"no procedure {procedure_id}")
         w = self.f3_.weights_[0][procedure_id]

@@ -1,4 +1,4 @@
-"""Multi-channel fusion ART (emart-spec section 2), scikit-learn style, vectorised over nodes.
+"""Multi-channel fusion ART (the paper's eqs. 3-5; docs/memory.md), scikit-learn style, vectorised over nodes.
 
 Both EM-ART layers are this network: F1 -> F2 with two complement-coded one-hot channels
 (object, action), F2 -> F3 with one plain channel (the decayed sequence vector). The search is

@@ -107,10 +107,7 @@ def patches(hyps: list[Hypothesis]) -> np.ndarray:
 
 IDLE_MARGIN = 0.05
 """An action is named only when the forest's share of votes for it (times the action prior)
-beats idle's by this much: voted executions exact 10/12, 10/12, 10/12, 9/12 on recordings/cue
-at 0, 0.05, 0.1, 0.2 and 10/12, 11/12, 10/12, 8/12 on recordings/train; held-out action accuracy
-0.807, 0.795, 0.786, 0.750, target accuracy 0.603, 0.629, 0.656, 0.695. (The SVMs needed 1.3:
-they called reaches and retractions actions.)"""
+beats idle's by this much; chosen by measurement (docs/perception.md, "Idle margin")."""
 
 
 @dataclass(frozen=True, slots=True)

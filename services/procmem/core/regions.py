@@ -20,6 +20,10 @@ from procmem.core.hypotheses import Hypothesis
 from procmem.core.plane import Intrinsics, rays
 from procmem.core.skin import SQUARE3, even_window
 
+BORDER_MARGIN = 10
+"""Pixels (at 320 px width, scaled with it) from the image edge within which a region touches the
+border: the table hull is traced on the sampling grid, so an arm piece may stop short of the edge."""
+
 Window = tuple[slice, slice]
 """Rows and columns of an image window."""
 
@@ -127,7 +131,7 @@ def _arm_labels(
     height, width = shape[:2]
     x, y, w, hh = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3]
     gx, gy = x + window[1].start, y + window[0].start
-    m = 10 * pixel_scale(width)  # the table hull is traced on the sampling grid
+    m = BORDER_MARGIN * pixel_scale(width)
     border = np.flatnonzero((gx <= m) | (gy <= m) | (gx + w >= width - m) | (gy + hh >= height - m))
     touching = set()
     if ring is not None:

@@ -43,6 +43,12 @@ class SegmentParams(RegionParams):
     hand_length: float = 0.13
 
 
+BORDER = 3
+"""Pixels from the image edge within which a skin region enters from the border (an arm, not a hand)."""
+TIP_MIN_DEPTH = 0.1
+"""Metres: the least depth the hand's length is projected at, so a tip without a good depth cannot
+make the hand's radius in pixels blow up."""
+
 Status = Literal["ok", "no_plane", "no_depth", "size_mismatch"]
 """Why a frame has no hypotheses, or ok; ``size_mismatch``: its images disagree with its size."""
 
@@ -89,7 +95,7 @@ def _hand_part(
     height, width = blob.mask.shape
     bx, by, bw, bh = blob.box
     local = blob.mask[by : by + bh, bx : bx + bw]
-    m = 3
+    m = BORDER
     if bx >= m and by >= m and bx + bw <= width - m and by + bh <= height - m:
         return blob.box, local  # the box keeps off the border
     xs, ys = cv2.findNonZero(local.view(np.uint8)).reshape(-1, 2).T + np.array([[bx], [by]], np.int32)
@@ -99,7 +105,7 @@ def _hand_part(
     entry_x, entry_y = xs[on_edge].mean(), ys[on_edge].mean()
     tip = int(np.argmax((xs - entry_x) ** 2 + (ys - entry_y) ** 2))
     z = float(depth[ys[tip], xs[tip]]) or float(np.median(depth[ys, xs]))
-    radius = length * intr.fx / max(z, 0.1)
+    radius = length * intr.fx / max(z, TIP_MIN_DEPTH)
     keep = (xs - xs[tip]) ** 2 + (ys - ys[tip]) ** 2 <= radius * radius
     xs, ys = xs[keep], ys[keep]
     box = [int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1)]

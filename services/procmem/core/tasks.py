@@ -1,7 +1,7 @@
 """The paper's four tasks (Section IV-A) and vocabulary: the demo's ground truth, shared by all parts.
 
 An execution is the (object, action) pair of the object the hand manipulates; the target
-(flowers, cup, box, toaster knob) is not encoded (emart-spec section 8, point 10).
+(flowers, cup, box, toaster knob) is not encoded (docs/memory.md, decision 10).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ Recognition flickers frame to frame; the memory needs one clean execution per th
   frames smooths the labels, then a run shorter than ``min_frames`` smoothed frames is noise and is
   absorbed by the execution it interrupts. An execution ends when the smoothed label changes (other
   action or object, idle, hand out of view) for at least ``min_frames`` frames, so each is emitted once.
-* ``vote_sequences``: sequence level, emart-spec section 3.6, used to consolidate demonstrations.
+* ``vote_sequences``: sequence level (docs/memory.md, "Voting"), used to consolidate demonstrations.
 
 Pure: no clocks, no I/O. Frames are counted as received, so missing seq numbers do not split anything.
 """
@@ -29,11 +29,11 @@ DEFAULT_MIN_FRAMES = 3
 
 
 def vote_sequences(sequences: Sequence[Sequence[Sequence[str]]]) -> list[Pair]:
-    """The position-wise most frequent execution of several sequences of the same task (spec 3.6).
+    """The position-wise most frequent execution of several sequences of the same task.
 
     Length L* = the most common length (ties: the longer). For each position t < L*, the most common
     whole (object, action) pair among the sequences long enough to have one, ties broken by the
-    sequence that comes first. Open sub-choices (spec 3.6), not taken: voting per channel instead of
+    sequence that comes first. Not taken: voting per channel instead of
     per pair, and aligning sequences of different lengths (e.g. DTW) instead of voting by position.
     """
     if not sequences:

@@ -85,7 +85,7 @@ class _Lookahead:
 
 PREFETCH = 8
 """Items a reader thread keeps ready: opening a recording and decompressing its first chunk takes
-~100 ms, longer than three frame periods at 30 fps, and would drop frames at every loop."""
+longer than a few frame periods (docs/capture.md) and would drop frames at every loop."""
 
 
 def prefetched(items: Iterator[Item], stop: threading.Event, depth: int = PREFETCH) -> Iterator[Item]:

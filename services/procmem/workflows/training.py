@@ -26,11 +26,10 @@ from procmem.recording.labelled import labelled_frames
 from procmem.wire import messages
 
 OBJECT_C = 0.1
-"""Object SVM regularisation: held-out object accuracy 0.92 (0.91 at C = 1, 0.87 at C = 10)."""
+"""Object SVM regularisation, chosen on held-out recordings (docs/perception.md, "Settings chosen by measurement")."""
 ACTION_TREES = 100
-"""Trees of the action forest: held-out action accuracy 0.798 (0.789 with 50 trees, 0.795 with
-300 at 3x the size and time); leaves of at least 3 frames (on the raw kinematics alone, 0.82 vs
-0.81 at 5 and 0.79 at 10)."""
+"""Trees of the action forest (its leaves hold at least 3 frames); chosen on held-out recordings
+(docs/perception.md, "Settings chosen by measurement")."""
 Segmented = list[tuple[Hypotheses, messages.GroundTruth]]
 
 
@@ -77,11 +76,9 @@ def action_samples(
 
 
 PRIOR_SMOOTHING = 30.0
-"""Frames added to every (object, action) count of ``action_prior``: the toaster (pushed down in
-31 training frames, nothing else) weighs its other actions 30/61. Measured (held-out action /
-target accuracy, exact executions train, cue): 1 -> 0.742 / 0.702, 9/12, 10/12 (a bread standing
-in the toaster and labelled toaster is then never moved); 20 -> 0.766 / 0.642, 10/12; 30 ->
-0.781 / 0.619, 10/12, 10/12; 50 -> 0.787 / 0.605, 8/12 (push_down lost again)."""
+"""Frames added to every (object, action) count of ``action_prior``, so an object seen with one
+action in training still allows the others; chosen by measurement (docs/perception.md, "Action
+prior")."""
 
 
 def action_prior(
