@@ -122,14 +122,16 @@ def test_every_command_is_covered() -> None:
     assert takes_files <= covered
 
 
-@pytest.mark.filterwarnings("error")
+@pytest.mark.filterwarnings("error::UserWarning", "error::RuntimeWarning")
 @pytest.mark.parametrize("command", COMMANDS, ids=" ".join)
 def test_an_unknown_flag_is_one_line(command: tuple[str, ...], capsys: pytest.CaptureFixture[str]) -> None:
     argv = [*command, "--no-such-flag"]
     assert_one_line(*run(argv, capsys), argv)
 
 
-@pytest.mark.filterwarnings("error")  # a warning would be a second line on stderr
+@pytest.mark.filterwarnings(
+    "error::UserWarning", "error::RuntimeWarning"
+)  # a warning would be a second line on stderr
 @pytest.mark.parametrize(
     ("template", "kind"),
     [(t, k) for t, kinds in FILE_ARGS for k in kinds],

@@ -103,9 +103,10 @@ def serve(service: Service, cfg: BusConfig, stop: threading.Event) -> Rejections
             for topic in service.outputs:
                 bus.publisher(topic)
             inbox = _subscribe(bus, service) if service.inputs else None
+            progress = _acks(bus, service) if service.inputs else None
             if service.queryable is not None:
                 bus.answer(bus.key(service.queryable), _answers(bus, service, rejections))
-            bus.alive()
+            bus.alive()  # last: a program that sees the token can use everything declared above
             where = cfg.listen if cfg.mode == "router" else cfg.connect
             log.info(
                 "%s: ready on %s (namespace %s, qos %s)",
@@ -114,10 +115,10 @@ def serve(service: Service, cfg: BusConfig, stop: threading.Event) -> Rejections
                 cfg.namespace,
                 cfg.qos,
             )
-            if inbox is None:
+            if inbox is None or progress is None:
                 service.produce(bus.publish, stop)
             else:
-                _loop(bus, service, inbox, rejections, stop)
+                _loop(bus, service, inbox, progress, rejections, stop)
     finally:
         service.close()
     return rejections
@@ -131,11 +132,24 @@ def _subscribe(bus: Bus, service: Service) -> Inbox:
     return inbox
 
 
-def _loop(bus: Bus, service: Service, inbox: Inbox, rejections: Rejections, stop: threading.Event) -> None:
+def _acks(bus: Bus, service: Service) -> Progress:
+    """The ack publisher and the queryable answering the last ack (lockstep's baseline)."""
     ack_key = keys.ack_key(bus.cfg.namespace, service.name)
     bus.declare_publisher(ack_key)
     progress = Progress()
     bus.answer(ack_key, progress.answer(ack_key))
+    return progress
+
+
+def _loop(
+    bus: Bus,
+    service: Service,
+    inbox: Inbox,
+    progress: Progress,
+    rejections: Rejections,
+    stop: threading.Event,
+) -> None:
+    ack_key = keys.ack_key(bus.cfg.namespace, service.name)
     prefix = bus.key("")
     handled = 0
     while not stop.is_set():
