@@ -103,7 +103,7 @@ def test_from_an_installed_wheel_it_renders_its_recordings_and_runs(tmp_path: Pa
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
 
     def demo() -> subprocess.CompletedProcess[str]:
-        cmd = [python, "-m", "procmem", "demo", "--port", str(free_port())]
+        cmd = [str(python), "-m", "procmem", "demo", "--port", str(free_port())]
         r = subprocess.run(cmd, cwd=home, env=env, capture_output=True, text=True, timeout=600)
         assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
         return r

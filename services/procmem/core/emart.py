@@ -353,7 +353,8 @@ class ProceduralMemory:
         if mode == "prefix":
             n = len(nodes)
             stored = w > EPS
-            with np.errstate(divide="ignore"):  # position recovery: k = round(ln w / ln(1 - tau)) steps before the last
+            # position recovery: a weight w is k = round(ln w / ln(1 - tau)) steps before the last
+            with np.errstate(divide="ignore"):
                 back = np.rint(np.log(np.where(stored, w, 1.0)) / np.log(1.0 - self.tau)).astype(np.int64)
             ahead = n - lengths.astype(np.int64) + back  # steps before the cue's newest; < 0: after it
             seen = stored & (ahead >= 0)
