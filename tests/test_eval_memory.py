@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 
 from procmem.cli.eval_memory import load_cad120, load_captaincook4d
 from procmem.core.memory_eval import Episode, auroc, naive_bayes, prefix_vote
@@ -73,6 +74,7 @@ def run_eval(*args: str) -> dict[str, Any]:
     return dict(json.loads(done.stdout))
 
 
+@pytest.mark.slow
 def test_cad120_parser_and_eval(tmp_path: Path) -> None:
     write_cad(tmp_path)
     episodes = load_cad120(tmp_path)
@@ -97,6 +99,7 @@ def test_cad120_parser_and_eval(tmp_path: Path) -> None:
     }
 
 
+@pytest.mark.slow
 def test_captaincook4d_parser_folds_and_eval(tmp_path: Path) -> None:
     write_cc4d(tmp_path)
     episodes = load_captaincook4d(tmp_path)
@@ -119,6 +122,7 @@ def test_baselines() -> None:
     assert naive_bayes(train)([("q", "9")]) == "a"  # unseen: the prior decides
 
 
+@pytest.mark.slow
 def test_errors_are_one_line(tmp_path: Path) -> None:
     (tmp_path / "junk.json").write_text("{not json")
     (tmp_path / "list.json").write_text('[{"task": "t"}]')
@@ -164,6 +168,7 @@ def write_episodes(path: Path, groups: bool = True) -> None:
     path.write_text(json.dumps(items))
 
 
+@pytest.mark.slow
 def test_episodes_file_online_and_open_set(tmp_path: Path) -> None:
     data = tmp_path / "episodes.json"
     write_episodes(data)
@@ -189,6 +194,7 @@ def test_episodes_file_online_and_open_set(tmp_path: Path) -> None:
     assert run_eval("--dataset", "episodes", "--data", str(data), "--noise", "")["episodes"] == 36
 
 
+@pytest.mark.slow
 def test_memory_tune_writes_params(tmp_path: Path) -> None:
     data, params = tmp_path / "episodes.json", tmp_path / "params.json"
     write_episodes(data)

@@ -117,6 +117,7 @@ def _noisy_episodes(rng: np.random.Generator, n: int, width: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize(("rho", "beta"), [(0.6, 1.0), (0.75, 1.0), (0.75, 0.3), (0.9, 0.5), (0.99, 1.0)])
+@pytest.mark.slow
 def test_f3_plain_channel(rho: float, beta: float) -> None:
     rng = np.random.default_rng(int(rho * 100) + int(beta * 10))
     base = _noisy_episodes(rng, 6, 12)

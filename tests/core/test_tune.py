@@ -47,6 +47,7 @@ def test_cues_count_the_whole_sequence_for_every_longer_k() -> None:
     assert cues(seq) == [([("x", "1")], 1), (seq, len(KS) - 1)]
 
 
+@pytest.mark.slow
 def test_order_matters_only_when_the_data_says_so() -> None:
     plain = [e for e in distinct_tasks("g")]
     chosen = tune([e.executions for e in plain], [e.task for e in plain])
@@ -60,6 +61,7 @@ def test_order_matters_only_when_the_data_says_so() -> None:
     assert mem.predict([[("a", "grasp")], [("b", "grasp")]]) == ["ab", "ba"]
 
 
+@pytest.mark.slow
 def test_nested_tunes_on_the_training_folds_only() -> None:
     """The test fold holds the data that would change the choice: peeking would show in the params."""
     episodes = distinct_tasks("g1") + distinct_tasks("g2") + order_tasks("g2")
@@ -72,6 +74,7 @@ def test_nested_tunes_on_the_training_folds_only() -> None:
     assert everything["mode"] != by_fold["g2"]["mode"]  # what seeing g2 would have chosen
 
 
+@pytest.mark.slow
 def test_tune_is_deterministic_and_needs_two_sequences() -> None:
     data = distinct_tasks("g") + order_tasks("g")
     seqs, names = [e.executions for e in data], [e.task for e in data]
@@ -92,6 +95,7 @@ def test_best_threshold_maximises_balanced_accuracy() -> None:
     assert best_threshold(known, []) == 0.0
 
 
+@pytest.mark.slow
 def test_tuned_threshold_tells_a_new_task_from_known_ones() -> None:
     """Tasks share their first step; a task never demonstrated continues differently."""
     data = [
