@@ -76,6 +76,7 @@ FILE_ARGS: list[tuple[tuple[str, ...], tuple[str, ...]]] = [
     (("export", "foxglove", "{F}", "-o", "{T}/x.mcap"), KINDS),
     (("certs", "{F}"), ("empty", "garbage")),
     (("run", "memory", "--db", "{F}", "-e", NOBODY), ("directory", "empty", "garbage")),
+    (("run", "memory", "--params", "{F}", "--db", "{T}/m.sqlite3", "-e", NOBODY), KINDS),
     (("run", "recognition", "--model", "{F}", "-e", NOBODY), KINDS),
     (("run", "segmentation", "--skin-model", "{F}", "-e", NOBODY), KINDS),
     (("run", "capture", "--source", "mcap:{F}", "-e", NOBODY), KINDS),
