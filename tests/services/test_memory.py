@@ -189,9 +189,9 @@ def test_corrupt_database_is_a_one_line_start_up_error(tmp_path: Path) -> None:
 # -- over the real bus ------------------------------------------------------------------------
 
 
-def start(router: Any, db: Path) -> subprocess.Popen[str]:
+def start(router: Any, db: Path, *args: str) -> subprocess.Popen[str]:
     return subprocess.Popen(
-        procmem_cmd("run", "memory", "--db", str(db), "-e", router.endpoint, "--namespace", "test"),
+        procmem_cmd("run", "memory", "--db", str(db), "-e", router.endpoint, "--namespace", "test", *args),
         stderr=subprocess.PIPE,
         text=True,
     )
@@ -404,22 +404,7 @@ def test_the_memory_process_takes_tuned_params(router, bus_cfg, tmp_path) -> Non
             done.stderr
         )
         assert len(done.stderr.strip().splitlines()) == 1
-    proc = subprocess.Popen(
-        procmem_cmd(
-            "run",
-            "memory",
-            "--params",
-            str(tmp_path / "params.json"),
-            "--db",
-            str(tmp_path / "m.sqlite3"),
-            "-e",
-            router.endpoint,
-            "--namespace",
-            "test",
-        ),
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    proc = start(router, tmp_path / "m.sqlite3", "--params", str(tmp_path / "params.json"))
     try:
         with Bus(bus_cfg, "test-memory-params") as bus:
             assert wait_for(lambda: "memory" in bus.alive_services(0.5), 20)
