@@ -6,14 +6,15 @@
 # Services start consumers first (memory <- voting <- recognition <- segmentation <- capture), each
 # once the one it feeds is healthy, so no frame is published before its subscriber is listening.
 # `procmem up segmentation` therefore runs the whole pipeline without the camera (for replay).
-# Variables: PROCMEM_SOURCE, PROCMEM_NAMESPACE, PROCMEM_QOS, PROCMEM_LOG, PROCMEM_PORT, PROCMEM_DB.
+# Variables: PROCMEM_SOURCE, PROCMEM_NAMESPACE, PROCMEM_QOS, PROCMEM_LOG, PROCMEM_PORT, PROCMEM_DB, and
+# PROCMEM_PROTOCOL (local runs: tcp, or tls under `procmem up --secure DIR`).
 name: procmem
 
 # Local runs (procmem up): every service is a client of the router on the loopback interface.
 x-procmem:
-  connect: tcp/127.0.0.1:${PROCMEM_PORT:-7447}
+  connect: ${PROCMEM_PROTOCOL:-tcp}/127.0.0.1:${PROCMEM_PORT:-7447}
   environment:
-    PROCMEM_CONNECT: tcp/127.0.0.1:${PROCMEM_PORT:-7447}
+    PROCMEM_CONNECT: ${PROCMEM_PROTOCOL:-tcp}/127.0.0.1:${PROCMEM_PORT:-7447}
 
 x-environment: &environment
   PROCMEM_NAMESPACE: ${PROCMEM_NAMESPACE:-default}
@@ -50,7 +51,7 @@ services:
     restart: on-failure:3
     stop_grace_period: 5s
     x-procmem:
-      command: [procmem, run, router, --listen, "tcp/127.0.0.1:${PROCMEM_PORT:-7447}"]
+      command: [procmem, run, router, --listen, "${PROCMEM_PROTOCOL:-tcp}/127.0.0.1:${PROCMEM_PORT:-7447}"]
 
   memory:
     <<: *service

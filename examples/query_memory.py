@@ -1,10 +1,23 @@
-"""Ask procmem's memory which task starts with these executions (eclipse-zenoh + msgpack only)."""
+"""Ask procmem's memory which task starts with these executions (eclipse-zenoh + msgpack only).
+
+    python examples/query_memory.py                                          # tcp/127.0.0.1:7447
+    python examples/query_memory.py -e tls/127.0.0.1:7447 -c certs/app.json5   # a secured bus
+"""
+import argparse
+import json
+import os
+
 import msgpack
 import zenoh
 
-conf = zenoh.Config()
+parser = argparse.ArgumentParser(description="ask procmem's memory which task starts with a cue")
+parser.add_argument("-e", "--connect", default=os.environ.get("PROCMEM_CONNECT", "tcp/127.0.0.1:7447"))
+parser.add_argument("-c", "--config", help="a Zenoh config file, e.g. certs/app.json5 from procmem certs")
+args = parser.parse_args()
+
+conf = zenoh.Config.from_file(args.config) if args.config else zenoh.Config()
 conf.insert_json5("mode", '"client"')
-conf.insert_json5("connect/endpoints", '["tcp/127.0.0.1:7447"]')
+conf.insert_json5("connect/endpoints", json.dumps(args.connect.split(",")))
 conf.insert_json5("scouting/multicast/enabled", "false")
 
 with zenoh.open(conf) as session:

@@ -12,6 +12,9 @@ variable               setting                                             defau
 ``PROCMEM_QOS``        ``live`` or ``deterministic`` (``--qos``)           ``deterministic``;
                                                                            capture: ``live``
 ``PROCMEM_LOG``        logging level (``--log-level``)                     ``info``
+``PROCMEM_SECURE``     a ``procmem certs`` folder: mTLS (``--secure``)     none
+``PROCMEM_IDENTITY``   whose certificate, with ``--secure`` (``--identity``)  the program's own
+``PROCMEM_ZENOH_CONFIG``  a Zenoh JSON5 config file (``-c``)               none
 =====================  ==================================================  ======================
 """
 
@@ -29,11 +32,17 @@ from procmem.wire import keys
 from procmem.wire.keys import QosMode
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+DEFAULT_SECURE_ENDPOINT = "tls/127.0.0.1:7447"
+SECURE_PROTOCOLS = ("tls/", "quic/")
+"""The link protocols a secured router listens on (both TLS underneath)."""
 CONNECT_ENV = "PROCMEM_CONNECT"
 MODE_ENV = "PROCMEM_MODE"
 NAMESPACE_ENV = "PROCMEM_NAMESPACE"
 QOS_ENV = "PROCMEM_QOS"
 LOG_ENV = "PROCMEM_LOG"
+SECURE_ENV = "PROCMEM_SECURE"
+IDENTITY_ENV = "PROCMEM_IDENTITY"
+ZENOH_CONFIG_ENV = "PROCMEM_ZENOH_CONFIG"
 MODES = ("client", "peer", "router")
 QOS_MODES: tuple[QosMode, ...] = ("live", "deterministic")
 _NAMESPACE = re.compile(r"^[A-Za-z0-9_\-]+$")
@@ -56,9 +65,18 @@ def namespace(flag: str | None = None, env: Mapping[str, str] | None = None) -> 
     return value
 
 
-def connect(flags: list[str] | None = None, env: Mapping[str, str] | None = None) -> tuple[str, ...]:
-    """Endpoints to connect to: the ``-e`` flags, then ``$PROCMEM_CONNECT``, then the default."""
-    return tuple(flags or (_env(CONNECT_ENV, env) or DEFAULT_ENDPOINT).split(","))
+def connect(
+    flags: list[str] | None = None, env: Mapping[str, str] | None = None, *, secure: bool = False
+) -> tuple[str, ...]:
+    """Endpoints to connect to: the ``-e`` flags, then ``$PROCMEM_CONNECT``, then the default
+    (``tls/`` on a secured bus)."""
+    default = DEFAULT_SECURE_ENDPOINT if secure else DEFAULT_ENDPOINT
+    return tuple(flags or (_env(CONNECT_ENV, env) or default).split(","))
+
+
+def secure_folder(flag: str | None = None, env: Mapping[str, str] | None = None) -> str | None:
+    """The ``procmem certs`` folder of a secured bus: ``--secure``, then ``$PROCMEM_SECURE``; None: open bus."""
+    return flag or _env(SECURE_ENV, env)
 
 
 def log_level(env: Mapping[str, str] | None = None) -> str:
@@ -77,6 +95,9 @@ class BusConfig:
     namespace: str = keys.DEFAULT_NAMESPACE
     qos: QosMode = "deterministic"
     connect_timeout_ms: int = 10_000
+    secure: str | None = None
+    """A ``procmem certs`` folder: mutual TLS as ``identity`` (None: the program's own identity)."""
+    identity: str | None = None
 
 
 def add_bus_args(parser: argparse.ArgumentParser) -> None:
@@ -96,7 +117,22 @@ def add_bus_args(parser: argparse.ArgumentParser) -> None:
         help=f"endpoint to connect to (default ${CONNECT_ENV} or {DEFAULT_ENDPOINT})",
     )
     g.add_argument("-l", "--listen", action="append", metavar="ENDPOINT", help="endpoint to listen on")
-    g.add_argument("-c", "--zenoh-config", metavar="FILE", help="a Zenoh JSON5 config file, applied first")
+    g.add_argument(
+        "-c",
+        "--zenoh-config",
+        metavar="FILE",
+        help=f"a Zenoh JSON5 config file, applied first (${ZENOH_CONFIG_ENV})",
+    )
+    g.add_argument(
+        "--secure",
+        metavar="DIR",
+        help=f"mutual TLS with a certificate of `procmem certs DIR` (${SECURE_ENV}); endpoints are tls/",
+    )
+    g.add_argument(
+        "--identity",
+        metavar="NAME",
+        help=f"with --secure: whose certificate (${IDENTITY_ENV}; default the program's: see docs/deploy.md)",
+    )
     g.add_argument("--namespace", "-n", help=f"key namespace (default ${NAMESPACE_ENV} or 'default')")
     g.add_argument(
         "--qos",
@@ -116,14 +152,57 @@ def bus_config_from_args(
     mode = args.mode or _env(MODE_ENV, env) or "client"
     if mode not in MODES:
         raise ConfigError(MODE_ENV, mode, "use client, peer or router")
-    return BusConfig(
+    secure = secure_folder(args.secure, env)
+    config_file = args.zenoh_config or _env(ZENOH_CONFIG_ENV, env)
+    if secure and config_file:
+        raise ConfigError("--secure", secure, "takes the place of --zenoh-config; give one of them")
+    cfg = BusConfig(
         mode=mode,
-        connect=connect(args.connect, env),
+        connect=connect(args.connect, env, secure=bool(secure)),
         listen=tuple(args.listen or ()),
-        config_file=args.zenoh_config,
+        config_file=config_file,
         namespace=namespace(args.namespace, env),
         qos=cast(QosMode, qos_value),
+        secure=secure,
+        identity=args.identity or _env(IDENTITY_ENV, env),
     )
+    if secure:
+        check_secure_endpoints(cfg)
+    return cfg
+
+
+PROTOCOL_ENV = "PROCMEM_PROTOCOL"
+"""compose.yaml's local endpoints are ``${PROCMEM_PROTOCOL:-tcp}/127.0.0.1:...``; ``tls`` when secured."""
+
+
+def launch_environment(
+    base: Mapping[str, str], *, secure: str | None = None, zenoh_config: str | None = None
+) -> dict[str, str]:
+    """The environment ``procmem up`` gives compose.yaml and its processes for a secured bus or a
+    Zenoh config file (absolute paths: the services run in the compose file's folder)."""
+    env = dict(base)
+    if secure:
+        env[SECURE_ENV], env[PROTOCOL_ENV] = os.path.abspath(secure), "tls"
+    if zenoh_config:
+        env[ZENOH_CONFIG_ENV] = os.path.abspath(zenoh_config)
+    return env
+
+
+def launcher_bus_config(connect: tuple[str, ...], env: Mapping[str, str], timeout_ms: int) -> BusConfig:
+    """How the launcher watches the services it starts: with the config they read from ``env``."""
+    return BusConfig(
+        connect=connect,
+        config_file=_env(ZENOH_CONFIG_ENV, env),
+        secure=secure_folder(None, env),
+        connect_timeout_ms=timeout_ms,
+    )
+
+
+def check_secure_endpoints(cfg: BusConfig) -> None:
+    """A secured router takes TLS only: a tcp/ endpoint would just time out, so say so now."""
+    for endpoint in (*cfg.connect, *cfg.listen):
+        if not endpoint.startswith(SECURE_PROTOCOLS):
+            raise ConfigError("endpoint", endpoint, "a secured bus (--secure) takes tls/ endpoints only")
 
 
 def free_port() -> int:

@@ -149,7 +149,7 @@ def test_only_the_owner_publishes_its_keys(
     fake.put(key(suffix), b"fake")
     flush(fake, intruder)
     flush(real, owner)
-    real.put(key(suffix), b"real")
+    real.declare_publisher(key(suffix)).put(b"real")  # declared, as procmem publishes
     assert got.get(timeout=RECEIVE_S) == b"real"
     assert got.empty()
 
@@ -199,7 +199,7 @@ def test_an_app_sees_only_its_keys(open_as: Open, flush: Flush) -> None:
     voting.put(key("execution"), b"execution")
     flush(voting, "voting")
     flush(memory, "memory")
-    memory.put(key("task/recognized"), b"task")
+    memory.declare_publisher(key("task/recognized")).put(b"task")
     assert tasks.get(timeout=RECEIVE_S) == b"task"
     assert executions.empty()
     monitor_view = app.liveliness().get(keys.alive_key(NS, "*"), timeout=RECEIVE_S)

@@ -1,7 +1,9 @@
 """The main job as a newcomer runs it: ``procmem demo``, twice, from the repository root.
 
-The second run uses a pipeline started beforehand (``procmem demo -e``, as against containers or
-other hosts) and must give the same bytes.
+The second run is on a secured bus (``procmem demo --secure``: mutual TLS, the deny-by-default ACL,
+the replay as the camera's identity and the demo as an app's) and must give the same bytes.
+``procmem demo -e`` (a pipeline started beforehand) is run by tests/deploy/test_hosts.py and
+scripts/container-e2e.
 """
 
 from __future__ import annotations
@@ -13,7 +15,6 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import ROOT, free_port, procmem_cmd
-from tests.e2e.conftest import launched
 
 pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
 
@@ -50,8 +51,7 @@ def test_demo_learns_the_four_tasks_recognises_cues_and_repeats_exactly(tmp_path
     assert correct == sum(m["task"] == m["recognised"] for m in table)
     assert "every process stopped" in first
     assert (tmp_path / "a" / "activations.png").stat().st_size > 10_000
-    with launched(tmp_path / "pipeline") as pipeline:
-        second = run_demo(tmp_path / "b", "-e", pipeline.cfg.connect[0])
+    second = run_demo(tmp_path / "b", "--secure", "--port", str(free_port()))
     assert [m.group(0) for m in rows(second)] == [m.group(0) for m in table]
     assert (tmp_path / "b" / "result.json").read_bytes() == (tmp_path / "a" / "result.json").read_bytes()
-    assert "every process stopped" not in second  # it started none
+    assert (tmp_path / "b" / "certs" / "router.json5").exists()

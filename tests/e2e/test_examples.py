@@ -12,11 +12,10 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 import pytest
 
-from procmem.bus import Bus, wait_for
+from procmem.bus import Bus
 from procmem.core.tasks import TASKS
 from procmem.wire import keys, messages
 from tests.conftest import ROOT
@@ -24,16 +23,10 @@ from tests.e2e.conftest import Pipeline
 
 pytestmark = pytest.mark.slow  # every test here starts processes or runs for seconds
 
-DEFAULT = "tcp/127.0.0.1:7447"
 
-
-def example(name: str, pipeline: Pipeline, tmp_path: Path) -> Path:
-    """The example as written, pointed at this test's router port."""
-    text = (ROOT / "examples" / name).read_text()
-    assert DEFAULT in text and len(text.splitlines()) < 15
-    path = tmp_path / name
-    path.write_text(text.replace(DEFAULT, f"tcp/127.0.0.1:{pipeline.port}"))
-    return path
+def example(name: str, endpoint: str, *flags: str) -> list[str]:
+    """The example as written, run with this test's router endpoint (``-e``) and ``flags``."""
+    return [sys.executable, str(ROOT / "examples" / name), "-e", endpoint, *flags]
 
 
 def mark(seq: int, command: str, task: str) -> messages.DemoControl:
@@ -109,26 +102,20 @@ WARM_UP_S = 0.5
 """How long one warm-up cue waits for the example to print it before cueing again."""
 
 
-def test_subscriber_and_queryable_examples(pipeline: Pipeline, tmp_path: Path) -> None:
-    sub = subprocess.Popen(
-        [sys.executable, str(example("subscribe_task.py", pipeline, tmp_path))],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
+def check_examples(teacher: Bus, endpoint: str, *flags: str) -> None:
+    """Both examples against the pipeline at ``endpoint``; ``teacher`` publishes on voting's keys."""
+    sub = subprocess.Popen(example("subscribe_task.py", endpoint, *flags), stdout=subprocess.PIPE, text=True)
     lines = Lines(sub)
     try:
-        with Bus(pipeline.cfg, "e2e-examples") as bus:
-            probe = bus.publisher(keys.TASK_RECOGNIZED)  # matches only the example's subscriber
-            assert wait_for(lambda: probe.matching_status, timeout_s=30), "example never subscribed"
-            # memory hears of the example's subscription a moment after the router: cue pour-bottle
-            # until a recognition reaches the example (those lines are skipped below)
-            seq, marks = cue(bus, "pour-bottle", 1, teach(bus), 4), 5
-            deadline = time.monotonic() + 30
-            while not lines.take(lambda line: True, 1, WARM_UP_S):
-                assert time.monotonic() < deadline, "no recognition ever reached the example"
-                seq, marks = cue(bus, "pour-bottle", 1, seq, marks), marks + 1
-            cue(bus, "toast-bread", 2, seq, marks)
-            got = lines.take(lambda line: line.startswith("toast-bread"), 2, timeout_s=30)
+        # memory hears of the example's subscription a moment after the router: cue pour-bottle
+        # until a recognition reaches the example (those lines are skipped below)
+        seq, marks = cue(teacher, "pour-bottle", 1, teach(teacher), 4), 5
+        deadline = time.monotonic() + 30
+        while not lines.take(lambda line: True, 1, WARM_UP_S):
+            assert time.monotonic() < deadline, "no recognition ever reached the example"
+            seq, marks = cue(teacher, "pour-bottle", 1, seq, marks), marks + 1
+        cue(teacher, "toast-bread", 2, seq, marks)
+        got = lines.take(lambda line: line.startswith("toast-bread"), 2, timeout_s=30)
     finally:
         sub.terminate()
         sub.wait(10)
@@ -136,10 +123,12 @@ def test_subscriber_and_queryable_examples(pipeline: Pipeline, tmp_path: Path) -
     assert got[1] == "toast-bread 0.4349 next: [['bread', 'put_down'], ['toaster', 'push_down']]\n", got
 
     query = subprocess.run(
-        [sys.executable, str(example("query_memory.py", pipeline, tmp_path))],
-        capture_output=True,
-        text=True,
-        timeout=60,
+        example("query_memory.py", endpoint, *flags), capture_output=True, text=True, timeout=60
     )
     assert query.returncode == 0, query.stderr
     assert query.stdout == "pour-bottle then [['bottle', 'tilt'], ['bottle', 'put_down']]\n", query.stdout
+
+
+def test_subscriber_and_queryable_examples(pipeline: Pipeline) -> None:
+    with Bus(pipeline.cfg, "e2e-examples") as bus:
+        check_examples(bus, pipeline.cfg.connect[0])

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from procmem.bus import wait_for
+from procmem.bus import BusConfig, wait_for
 from procmem.launcher import Launcher, LaunchError
 from procmem.launcher.health import tokens_on_bus
 from tests.conftest import FIXTURES, Router, free_port, procmem_cmd
@@ -158,7 +158,9 @@ def test_services_already_on_the_bus_are_refused(project_env: dict[str, str], ro
     """A router of the same namespace on the port would make our failing router look healthy."""
     env = {**project_env, "TEST_PORT": str(router.port), "TEST_NAMESPACE": "default"}
     # zenoh.open in router mode listens ~0.5 s (scouting delay) before the router declares its token.
-    assert wait_for(lambda: "procmem/default/alive/router" in tokens_on_bus((router.endpoint,)), 10)
+    assert wait_for(
+        lambda: "procmem/default/alive/router" in tokens_on_bus(BusConfig(connect=(router.endpoint,))), 10
+    )
     up = Launcher(PROJECT, env=env, output=io.StringIO())
     with pytest.raises(LaunchError, match=r"already running on tcp/127.0.0.1:\d+: router \("), up:
         pass

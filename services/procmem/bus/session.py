@@ -57,9 +57,22 @@ def _first_line(exc: Exception) -> str:
     return str(exc).splitlines()[0].split(" at /")[0] if str(exc) else type(exc).__name__  # no Rust location
 
 
-def zenoh_config(cfg: BusConfig) -> zenoh.Config:
-    """An explicit Zenoh config: only the paths procmem sets, on top of an optional file."""
-    conf = _config_file(cfg.config_file) if cfg.config_file else zenoh.Config()
+def zenoh_config(cfg: BusConfig, program: str = "") -> zenoh.Config:
+    """An explicit Zenoh config: only the paths procmem sets, on top of an optional file.
+
+    On a secured bus the file is the identity's from ``procmem certs`` (``program``'s own unless
+    ``cfg.identity`` says), with its TLS paths pointed at ``cfg.secure`` wherever that folder is.
+    """
+    if cfg.secure:
+        from procmem.secure.config import identity_for, runtime_settings
+
+        identity = cfg.identity or identity_for(program)
+        path, settings = runtime_settings(Path(cfg.secure), identity, router=cfg.mode == "router")
+        conf = _config_file(str(path))
+        for key, value in settings.items():
+            conf.insert_json5(key, value)
+    else:
+        conf = _config_file(cfg.config_file) if cfg.config_file else zenoh.Config()
     conf.insert_json5("mode", json.dumps(cfg.mode))
     if cfg.connect:
         conf.insert_json5("connect/endpoints", json.dumps(list(cfg.connect)))
@@ -78,10 +91,13 @@ def zenoh_config(cfg: BusConfig) -> zenoh.Config:
     return conf
 
 
-def open_session(cfg: BusConfig) -> zenoh.Session:
-    """Open a session, or raise ConfigError (bad config file) or TransportError with one readable line."""
+def open_session(cfg: BusConfig, program: str = "") -> zenoh.Session:
+    """Open a session, or raise ConfigError (bad config file) or TransportError with one readable line.
+
+    ``program`` names the identity on a secured bus (see ``zenoh_config``).
+    """
     zenoh.init_log_from_env_or("error")
-    conf = zenoh_config(cfg)
+    conf = zenoh_config(cfg, program)
     try:
         return zenoh.open(conf)
     except zenoh.ZError as exc:
@@ -127,7 +143,7 @@ class Bus:
         self._declared: list[Any] = []
 
     def __enter__(self) -> Bus:
-        self.session = open_session(self.cfg)
+        self.session = open_session(self.cfg, self.name)
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -13,7 +13,9 @@ Measured in one run, on a free loopback port, with the services of compose.yaml:
   each frame's capture stamp to its Observation, and to an Execution from the stamp of its last
   frame (that includes the voter's end-of-execution delay), p50/p99; frames lost on the way;
 * resident memory (VmRSS) of every service at the end of the live run (``--live-s``; 300 s by
-  default, a long enough run for the heap to settle).
+  default, a long enough run for the heap to settle);
+* with ``--secure``: the same lockstep pass through a second pipeline on a secured bus (mutual TLS
+  and the ACL of ``procmem certs``), and its frames/s as a ratio to the plain bus in the same run.
 
 Examples::
 
@@ -21,6 +23,7 @@ Examples::
     procmem bench pipeline --live-s 0               # throughput and CPU only
     procmem bench pipeline --live-s 0 --mode peer   # services as Zenoh peers (docs/bus.md)
     procmem bench pipeline --json
+    procmem bench pipeline --live-s 0 --secure      # what TLS costs, against plain TCP in the same run
 """
 
 from __future__ import annotations
@@ -53,6 +56,9 @@ def register(sub: Any) -> None:
         choices=("client", "peer"),
         default="client",
         help="Zenoh mode of the services (peer: they link directly; the replayer stays a client)",
+    )
+    p.add_argument(
+        "--secure", action="store_true", help="also through a secured bus (mTLS + ACL): the cost of TLS"
     )
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(func=run)
@@ -122,15 +128,18 @@ def in_process(path: Path) -> dict[str, float]:
 
 
 @contextlib.contextmanager
-def _launched(compose: Path, folder: Path, qos: str, mode: str) -> Iterator[tuple[Any, int]]:
+def _launched(
+    compose: Path, folder: Path, qos: str, mode: str, secure: Path | None = None
+) -> Iterator[tuple[Any, int]]:
     """Router, memory, voting, recognition and segmentation from ``compose`` on a free port."""
 
     from procmem.launcher import Launcher
-    from procmem.settings import free_port
+    from procmem.settings import free_port, launch_environment
     from procmem.workflows.demo import pipeline_env
 
     port = free_port()
     env = {**pipeline_env(port, folder / f"memory-{port}.sqlite3", qos=qos), "PROCMEM_MODE": mode}
+    env = launch_environment(env, secure=str(secure) if secure else None)
     with (
         open(folder / f"services-{port}.log", "w") as log,
         Launcher(compose, services=["segmentation"], env=env, output=log, timeout_s=120) as launcher,
@@ -139,12 +148,13 @@ def _launched(compose: Path, folder: Path, qos: str, mode: str) -> Iterator[tupl
 
 
 def lockstep_fps(
-    compose: Path, paths: list[Path], folder: Path, window: int, mode: str
+    compose: Path, paths: list[Path], folder: Path, window: int, mode: str, secure: Path | None = None
 ) -> dict[str, dict[str, Any]]:
     """Frames/s through the processes for each recording, lockstep, acknowledged by recognition.
 
     With each process's CPU time per frame during the measured pass (``replay`` is this process:
-    reading the file, publishing, waiting for acks).
+    reading the file, publishing, waiting for acks). ``secure``: on a bus secured with that
+    ``procmem certs`` folder (this process replays as the camera's identity).
     """
     import os
 
@@ -152,9 +162,10 @@ def lockstep_fps(
     from procmem.recording.replay import ReplayOptions, replay
 
     out = {}
+    protocol, folder_name = ("tls", str(secure)) if secure else ("tcp", None)
     with (
-        _launched(compose, folder, "deterministic", mode) as (launcher, port),
-        Bus(BusConfig(connect=(f"tcp/127.0.0.1:{port}",)), "bench") as bus,
+        _launched(compose, folder, "deterministic", mode, secure) as (launcher, port),
+        Bus(BusConfig(connect=(f"{protocol}/127.0.0.1:{port}",), secure=folder_name), "replay") as bus,
     ):
         pids = {name: st.pid for name, st in launcher.status().items() if st.pid}
         pids["replay"] = os.getpid()
@@ -166,6 +177,14 @@ def lockstep_fps(
             cpu = {name: 1e3 * (cpu_s(pid) - before[name]) / stats.frames for name, pid in pids.items()}
             out[path.stem] = {"fps": stats.frames / stats.seconds, "cpu_ms_per_frame": cpu}
     return out
+
+
+def certs(folder: Path) -> Path:
+    """A fresh ``procmem certs`` folder for the secured pipeline."""
+    from procmem.secure.config import write_deployment
+
+    write_deployment(folder / "certs")
+    return folder / "certs"
 
 
 def live(compose: Path, path: Path, folder: Path, seconds: float, mode: str) -> dict[str, Any]:
@@ -273,6 +292,11 @@ def run(args: argparse.Namespace) -> int:
         folder = Path(tmp)
         paths = [render(folder, w, h) for w, h in SIZES]
         pipeline = lockstep_fps(args.compose, paths, folder, args.window, args.mode)
+        secured = (
+            lockstep_fps(args.compose, paths, folder, args.window, args.mode, certs(folder))
+            if args.secure
+            else {}
+        )
         for (w, h), path in zip(SIZES, paths, strict=True):
             baseline = in_process(path)
             fig = pipeline[path.stem]
@@ -284,6 +308,13 @@ def run(args: argparse.Namespace) -> int:
                 "in_process_ms_per_frame": {k: v for k, v in baseline.items() if k != "fps"},
                 "bound_fps": bounds(fig["cpu_ms_per_frame"]),
             }
+            if secured:
+                tls = secured[path.stem]
+                results["sizes"][f"{w}x{h}"]["secure"] = {
+                    "fps": tls["fps"],
+                    "ratio_to_plain": tls["fps"] / fig["fps"],
+                    "cpu_ms_per_frame": tls["cpu_ms_per_frame"],
+                }
         if args.live_s > 0:
             results["live"] = live(args.compose, paths[0], folder, args.live_s, args.mode)
     if args.json:
@@ -296,6 +327,17 @@ def run(args: argparse.Namespace) -> int:
     print(f"{'size':<9} {'pipeline fps':>13} {'in-process fps':>15} {'ratio':>6}")
     for size, fig in results["sizes"].items():
         print(f"{size:<9} {fig['pipeline_fps']:>13.1f} {fig['in_process_fps']:>15.1f} {fig['ratio']:>6.2f}")
+    if args.secure:
+        print("the same pass on a secured bus (mTLS + ACL), in the same run")
+        print(
+            f"{'size':<9} {'secured fps':>13} {'plain fps':>15} {'ratio':>6} {'CPU ms/frame':>13} {'plain':>6}"
+        )
+        for size, fig in results["sizes"].items():
+            tls = fig["secure"]
+            print(
+                f"{size:<9} {tls['fps']:>13.1f} {fig['pipeline_fps']:>15.1f} {tls['ratio_to_plain']:>6.2f} "
+                f"{sum(tls['cpu_ms_per_frame'].values()):>13.2f} {sum(fig['cpu_ms_per_frame'].values()):>6.2f}"
+            )
     print("CPU ms per frame during the lockstep pass (user + system, all threads of each process)")
     names = list(next(iter(results["sizes"].values()))["cpu_ms_per_frame"])
     print(f"{'size':<9} " + " ".join(f"{n:>12}" for n in names) + f" {'total':>7} {'wall':>6}")

@@ -43,12 +43,16 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from procmem.cli._paths import output_folder
-    from procmem.secure.acl import DEFAULT_APP
-    from procmem.secure.config import app_identities, write_deployment
+    from procmem.errors import InputError
+    from procmem.secure.config import write_deployment
 
     output_folder(args.folder, "DIR")
-    apps = tuple(args.app) or (() if args.folder.is_dir() and app_identities(args.folder) else (DEFAULT_APP,))
-    hosts = tuple(args.host) if args.host else None
-    for line in write_deployment(args.folder, apps, hosts, args.days):
+    try:
+        lines = write_deployment(
+            args.folder, tuple(args.app), tuple(args.host) if args.host else None, args.days
+        )
+    except OSError as exc:
+        raise InputError(f"{args.folder}: cannot write the certificates: {exc.strerror}") from None
+    for line in lines:
         print(f"certs: {line}")
     return 0

@@ -15,6 +15,8 @@ Examples::
     procmem demo
     procmem demo --port 7450 --out /tmp/procmem-demo
     procmem demo -e tcp/127.0.0.1:7450          # a pipeline already running (containers, other hosts)
+    procmem demo --secure                       # on a secured bus (mTLS + ACL; certificates in OUT/certs)
+    procmem demo -e tls/127.0.0.1:7450 --secure certs   # a running secured pipeline (procmem certs certs)
 """
 
 from __future__ import annotations
@@ -56,6 +58,13 @@ def register(sub: Any) -> None:
         metavar="ENDPOINT",
         help="use the pipeline whose router is at ENDPOINT (its memory should be empty) instead of starting one",
     )
+    p.add_argument(
+        "--secure",
+        nargs="?",
+        const="",
+        metavar="DIR",
+        help="a secured bus with the identities of `procmem certs DIR` (default: made in OUT/certs)",
+    )
     p.set_defaults(func=run)
 
 
@@ -73,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
         port=args.port,
         window=args.window,
         connect=tuple(args.connect),
+        secure=None if args.secure is None else Path(args.secure or args.out / "certs"),
     )
 
     def progress(line: str) -> None:

@@ -12,12 +12,21 @@ Examples::
     PROCMEM_SOURCE=mcap:recordings/cue/water-flower-cue1.mcap procmem up
     procmem up --abort-on-exit                   # CI: stop everything once any service exits
     PROCMEM_PORT=7450 procmem up -f deploy/compose.yaml
+    procmem up --secure certs                    # mutual TLS + ACL with `procmem certs certs` (docs/deploy.md)
+    procmem up -c zenoh.json5                    # every process (and the health watcher) with a Zenoh config
+
+With ``--secure DIR`` the router listens on ``tls/`` and every process uses its own certificate
+from DIR (``$PROCMEM_SECURE`` and ``$PROCMEM_PROTOCOL=tls`` reach compose.yaml and the services);
+``-c FILE`` reaches them as ``$PROCMEM_ZENOH_CONFIG``.
 """
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
+
+from procmem.errors import InputError
 
 
 def register(sub: Any) -> None:
@@ -38,7 +47,27 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--dry-run", action="store_true", help="print the resolved start plan (order, commands) and exit"
     )
+    bus = p.add_mutually_exclusive_group()
+    bus.add_argument(
+        "--secure", metavar="DIR", help="a secured bus with the certificates of `procmem certs DIR`"
+    )
+    bus.add_argument("-c", "--zenoh-config", metavar="FILE", help="a Zenoh JSON5 config for every process")
     p.set_defaults(func=run)
+
+
+def environment(args: argparse.Namespace) -> dict[str, str]:
+    """This process's environment, with what ``--secure``/``--zenoh-config`` tell the services."""
+    from procmem import settings
+
+    if args.secure:
+        from procmem.secure.config import check_deployment
+
+        check_deployment(Path(args.secure))
+    if args.zenoh_config and not Path(args.zenoh_config).is_file():
+        raise InputError(f"--zenoh-config {args.zenoh_config}: no such file")
+    return settings.launch_environment(
+        settings.environment(), secure=args.secure, zenoh_config=args.zenoh_config
+    )
 
 
 def plan(args: argparse.Namespace) -> int:
@@ -47,7 +76,7 @@ def plan(args: argparse.Namespace) -> int:
 
     from procmem.launcher import load_project
 
-    project = load_project(args.file)
+    project = load_project(args.file, environment(args))
     print(f"# {project.path} (health watched on {', '.join(project.connect)})")
     for name in project.selection(args.services or None):
         spec = project.services[name]
@@ -63,7 +92,9 @@ def run(args: argparse.Namespace) -> int:
     from procmem.launcher import Launcher
 
     interrupt = stop_on_signals()
-    launcher = Launcher(args.file, args.services or None, timeout_s=args.timeout, interrupt=interrupt)
+    launcher = Launcher(
+        args.file, args.services or None, environment(args), timeout_s=args.timeout, interrupt=interrupt
+    )
     try:
         launcher.start()
         if not interrupt.is_set():

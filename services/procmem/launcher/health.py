@@ -17,6 +17,7 @@ from typing import Any
 
 from procmem.errors import TransportError
 from procmem.launcher.model import Healthcheck
+from procmem.settings import BusConfig
 from procmem.wire import keys
 
 log = logging.getLogger(__name__)
@@ -25,9 +26,9 @@ ALIVE_ALL = f"{keys.ROOT}/*/alive/*"
 
 
 def port_open(endpoint: str, timeout_s: float = 0.2) -> bool:
-    """Whether ``tcp/HOST:PORT`` accepts a connection (other link types: assume yes)."""
+    """Whether ``tcp/HOST:PORT`` (or ``tls/``, TCP underneath) accepts a connection (others: assume yes)."""
     proto, _, address = endpoint.partition("/")
-    if proto != "tcp":
+    if proto not in ("tcp", "tls"):
         return True
     host, _, port = address.rpartition(":")
     try:
@@ -38,10 +39,10 @@ def port_open(endpoint: str, timeout_s: float = 0.2) -> bool:
 
 
 class AliveWatcher:
-    """The set of liveliness tokens visible on the bus at ``connect``."""
+    """The set of liveliness tokens visible on the bus ``cfg`` reaches."""
 
-    def __init__(self, connect: tuple[str, ...]) -> None:
-        self.connect = connect
+    def __init__(self, cfg: BusConfig) -> None:
+        self.cfg = cfg
         self._alive: set[str] = set()
         self._lock = threading.Lock()
         self._opening = threading.Lock()
@@ -54,14 +55,14 @@ class AliveWatcher:
             return self._session is not None or self._open()
 
     def _open(self) -> bool:
-        if not any(port_open(e) for e in self.connect):
+        if not any(port_open(e) for e in self.cfg.connect):
             return False
         import zenoh
 
-        from procmem.bus import BusConfig, open_session
+        from procmem.bus import open_session
 
         try:
-            self._session = open_session(BusConfig(connect=self.connect, connect_timeout_ms=2000))
+            self._session = open_session(self.cfg, "launcher")
         except TransportError as exc:
             log.debug("health watcher: %s", exc)
             return False
@@ -91,12 +92,12 @@ class AliveWatcher:
         self._session = self._subscriber = None
 
 
-def tokens_on_bus(connect: tuple[str, ...], timeout_s: float = 2.0) -> set[str]:
-    """The liveliness tokens a fresh session sees now (empty if nothing answers at ``connect``)."""
-    from procmem.bus import BusConfig, open_session
+def tokens_on_bus(cfg: BusConfig, timeout_s: float = 2.0) -> set[str]:
+    """The liveliness tokens a fresh session sees now (empty if nothing answers at ``cfg.connect``)."""
+    from procmem.bus import open_session
 
     try:
-        session = open_session(BusConfig(connect=connect, connect_timeout_ms=int(timeout_s * 1000)))
+        session = open_session(cfg, "launcher")
     except TransportError:
         return set()
     try:

@@ -25,6 +25,8 @@ from procmem.launcher.process import Output, ProcessStatus, ServiceProcess
 from procmem.wire import keys
 
 POLL_S = 0.05
+WATCH_TIMEOUT_MS = 2000
+"""How long one attempt of the health watcher to open its session may take."""
 
 
 class Launcher:
@@ -54,7 +56,9 @@ class Launcher:
         self.stopping = threading.Event()
         self.interrupted = interrupt or threading.Event()
         """Set (e.g. by a signal handler) to abandon start-up and waits."""
-        self.watcher = AliveWatcher(self.project.connect)
+        self.bus = settings.launcher_bus_config(self.project.connect, self.env, WATCH_TIMEOUT_MS)
+        """How the launcher reaches the bus: the services' own config (a secured bus: as ``monitor``)."""
+        self.watcher = AliveWatcher(self.bus)
         self.procs: dict[str, ServiceProcess] = {}
         self._healthy_pid: dict[str, int] = {}
         self._last_probe: dict[str, float] = {}
@@ -93,7 +97,7 @@ class Launcher:
         connect = self.project.connect
         if not any(port_open(e) for e in connect):
             return
-        held = tokens_on_bus(connect)
+        held = tokens_on_bus(self.bus)
         clash = [
             name
             for name in self.names

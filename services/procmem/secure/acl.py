@@ -20,7 +20,7 @@ Grants = Mapping[Verb, tuple[str, ...]]
 """Key expressions (absolute) per verb."""
 
 MESSAGES: dict[Verb, tuple[tuple[str, str], ...]] = {
-    "publish": (("put", "ingress"),),
+    "publish": (("put", "ingress"), ("declare_subscriber", "egress")),
     "subscribe": (("declare_subscriber", "ingress"), ("put", "egress")),
     "serve": (("declare_queryable", "ingress"), ("query", "egress"), ("reply", "ingress")),
     "query": (("query", "ingress"), ("reply", "egress")),
@@ -31,7 +31,9 @@ MESSAGES: dict[Verb, tuple[tuple[str, str], ...]] = {
         ("liveliness_token", "egress"),
     ),
 }
-"""The Zenoh ACL messages and flows each verb needs (a subscriber receives on egress ``put``)."""
+"""The Zenoh ACL messages and flows each verb needs. A subscriber receives on egress ``put``; a
+declared publisher learns of its subscribers on egress ``declare_subscriber`` and, without it,
+drops every put before it leaves (Zenoh's write-side filtering)."""
 
 SOURCE = "capture"
 """The camera's identity; ``procmem replay`` plays the camera, so it uses it too (lockstep reads acks)."""
@@ -94,6 +96,19 @@ def deployment_grants(apps: tuple[str, ...], namespace: str = ANY_NAMESPACE) -> 
     return grants
 
 
+def _with_subscriptions(published: tuple[str, ...], grants: Mapping[str, Grants]) -> tuple[str, ...]:
+    """``published`` and every subscription of the deployment that intersects it.
+
+    A publisher sees a subscriber's declaration only if a rule includes the *subscriber's* key
+    expression (memory's ``execution/**`` is not within voting's ``execution``).
+    """
+    import zenoh
+
+    subscriptions = sorted({e for g in grants.values() for e in g.get("subscribe", ())} - set(published))
+    wanted = [zenoh.KeyExpr(e) for e in published]
+    return (*published, *(e for e in subscriptions if any(zenoh.KeyExpr(e).intersects(w) for w in wanted)))
+
+
 def access_control(grants: Mapping[str, Grants]) -> dict[str, Any]:
     """Zenoh's ``access_control`` block: deny by default, one subject per certificate common name."""
     rules: list[dict[str, Any]] = []
@@ -105,13 +120,14 @@ def access_control(grants: Mapping[str, Grants]) -> dict[str, Any]:
                 continue
             for message, flow in MESSAGES[verb]:
                 rule_id = f"{identity}:{verb}:{message}:{flow}"
+                learns = (message, flow) == ("declare_subscriber", "egress")
                 rules.append(
                     {
                         "id": rule_id,
                         "messages": [message],
                         "flows": [flow],
                         "permission": "allow",
-                        "key_exprs": list(exprs),
+                        "key_exprs": list(_with_subscriptions(exprs, grants) if learns else exprs),
                     }
                 )
                 ids.append(rule_id)

@@ -19,7 +19,7 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
-from procmem.errors import ConfigError
+from procmem.errors import ConfigError, InputError
 
 CA_NAME = "procmem CA"
 CA_FILE, CA_KEY_FILE = "ca.pem", "ca.key"
@@ -76,15 +76,15 @@ class Authority:
         self.folder, self.days = folder, days
         ca_cert, ca_key = folder / CA_FILE, folder / CA_KEY_FILE
         if ca_cert.exists() != ca_key.exists():
-            raise ConfigError(str(folder), "", f"has only one of {CA_FILE} and {CA_KEY_FILE}")
+            raise InputError(f"{folder}: has only one of {CA_FILE} and {CA_KEY_FILE}")
         if ca_cert.exists():
             try:
                 self.cert = x509.load_pem_x509_certificate(ca_cert.read_bytes())
                 key = serialization.load_pem_private_key(ca_key.read_bytes(), password=None)
-            except ValueError as exc:
-                raise ConfigError(str(ca_cert), "", f"not a PEM certificate and key ({exc})") from None
+            except ValueError:
+                raise InputError(f"{ca_cert}, {ca_key}: not a PEM certificate and key") from None
             if not isinstance(key, ec.EllipticCurvePrivateKey):
-                raise ConfigError(str(ca_key), "", "not an ECDSA key written by procmem certs")
+                raise InputError(f"{ca_key}: not an ECDSA key written by procmem certs")
             self.key = key
             self.created = False
             return

@@ -27,6 +27,20 @@ HEADER = (
 )
 
 
+PROGRAM_IDENTITY = {
+    "replay": acl.SOURCE,
+    "health": acl.MONITOR,
+    "launcher": acl.MONITOR,
+    "watch": acl.DEFAULT_APP,
+    "demo": acl.DEFAULT_APP,
+}
+"""Whose certificate a program uses by default; a service or the router uses its own name's."""
+
+
+def identity_for(program: str) -> str:
+    return PROGRAM_IDENTITY.get(program, program)
+
+
 def config_path(folder: Path, identity: str) -> Path:
     return folder / f"{identity}{CONFIG_SUFFIX}"
 
@@ -71,14 +85,15 @@ def write_deployment(
 ) -> list[str]:
     """Make (or complete) ``folder``: CA, certificates, configs. Returns one line per thing done.
 
-    ``hosts`` are the router's names (default: keep its certificate, or ``DEFAULT_HOSTS`` for a new one).
+    ``apps`` are added to the app identities already there (none there or given: ``app``); ``hosts``
+    are the router's names (default: keep its certificate, or ``DEFAULT_HOSTS`` for a new one).
     """
     for app in apps:
         if check_identity(app) in FIXED:
             raise ConfigError("--app", app, "is the name of a procmem service or the router")
     ca = Authority(folder, days)
     done = [f"{'made' if ca.created else 'kept'} the CA {folder / CA_FILE}"]
-    every_app = tuple(sorted(set(apps) | set(app_identities(folder))))
+    every_app = tuple(sorted(set(apps) | set(app_identities(folder)))) or (acl.DEFAULT_APP,)
     grants = acl.deployment_grants(every_app)
     router_hosts = _router_hosts(folder)
     if router_hosts is None or (hosts is not None and router_hosts != set(hosts)):
@@ -125,6 +140,12 @@ def _format(value: Any, indent: str = "") -> str:
     if isinstance(value, list) and any(isinstance(v, dict) for v in value):
         return "[\n" + ",\n".join(f"{inner}{json.dumps(v)}" for v in value) + f"\n{indent}]"
     return json.dumps(value)
+
+
+def check_deployment(folder: Path) -> None:
+    """ConfigError unless ``folder`` is a deployment ``procmem certs`` made (checked before launching)."""
+    if not (folder / CA_FILE).is_file() or not config_path(folder, acl.ROUTER).is_file():
+        raise ConfigError("--secure", str(folder), f"is not a folder made by `procmem certs {folder}`")
 
 
 def runtime_settings(folder: Path, identity: str, *, router: bool) -> tuple[Path, dict[str, str]]:

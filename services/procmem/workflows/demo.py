@@ -48,6 +48,8 @@ class DemoOptions:
     window: int = 8
     connect: tuple[str, ...] = ()
     """A running pipeline to use (containers, several hosts); empty: launch compose.yaml's locally."""
+    secure: Path | None = None
+    """A ``procmem certs`` folder: a secured bus (made there first when the demo launches the pipeline)."""
 
 
 @dataclass
@@ -130,24 +132,31 @@ def run_demo(opts: DemoOptions, progress: Callable[[str], None]) -> DemoResult:
     opts.out.mkdir(parents=True, exist_ok=True)
     train, cues = find_recordings(recordings_folder(opts.recordings, opts.out, progress))
     compose = compose_file(opts.compose)
+    secure = str(opts.secure) if opts.secure else None
     if opts.connect:
         progress(f"using the pipeline at {', '.join(opts.connect)} (namespace {opts.namespace})")
-        return teach_and_recognise(
-            BusConfig(connect=opts.connect, namespace=opts.namespace), train, cues, opts.window, progress
-        )
+        cfg = BusConfig(connect=opts.connect, namespace=opts.namespace, secure=secure)
+        if secure:
+            settings.check_secure_endpoints(cfg)
+        return teach_and_recognise(cfg, train, cues, opts.window, progress)
     for stale in opts.out.glob("memory.sqlite3*"):
         stale.unlink()
+    env = pipeline_env(opts.port, opts.out / "memory.sqlite3", namespace=opts.namespace)
+    if opts.secure:
+        from procmem.secure.config import write_deployment
+
+        for line in write_deployment(opts.secure):
+            progress(f"certs: {line}")
+        env = settings.launch_environment(env, secure=secure)
+    protocol = "tls" if secure else "tcp"
     progress(f"starting the router and the five services from {compose} (logs: {opts.out / 'services.log'})")
     with (
         open(opts.out / "services.log", "w") as service_log,
-        Launcher(
-            compose,
-            env=pipeline_env(opts.port, opts.out / "memory.sqlite3", namespace=opts.namespace),
-            output=service_log,
-            timeout_s=120,
-        ),
+        Launcher(compose, env=env, output=service_log, timeout_s=120),
     ):
-        cfg = BusConfig(connect=(f"tcp/127.0.0.1:{opts.port}",), namespace=opts.namespace)
+        cfg = BusConfig(
+            connect=(f"{protocol}/127.0.0.1:{opts.port}",), namespace=opts.namespace, secure=secure
+        )
         return teach_and_recognise(cfg, train, cues, opts.window, progress)
 
 
@@ -158,9 +167,13 @@ def teach_and_recognise(
     window: int,
     progress: Callable[[str], None],
 ) -> DemoResult:
-    """Replay the demonstrations, then the cues, in lockstep into the pipeline at ``cfg``."""
+    """Replay the demonstrations, then the cues, in lockstep into the pipeline at ``cfg``.
+
+    Two sessions, as on a secured bus two identities: the replay plays the camera, the demo listens
+    as an app.
+    """
     result = DemoResult(cues=[(task, k) for task, k, _ in cues])
-    with Bus(cfg, "demo") as bus:
+    with Bus(cfg, "demo") as bus, Bus(cfg, "replay") as camera:
         inbox = Inbox()
         bus.subscribe(
             [keys.TASK_RECOGNIZED.key(cfg.namespace), keys.PROCEDURE_LEARNED.key(cfg.namespace)], inbox
@@ -170,7 +183,7 @@ def teach_and_recognise(
             progress(f"note: the memory already holds {known} procedures; they take part in recognition")
         replay_opts = ReplayOptions(rate=0.0, lockstep=True, window=window, keys=("frame", "demo/control"))
         for i, path in enumerate(train, 1):
-            replay(bus, [path], replay_opts)
+            replay(camera, [path], replay_opts)
             for msg in _collect(inbox, lambda m: isinstance(m, ProcedureLearned)):
                 if isinstance(msg, ProcedureLearned):
                     result.learned[msg.name] = msg
@@ -180,7 +193,7 @@ def teach_and_recognise(
                         f"({msg.demonstrations} demonstration{'s' if msg.demonstrations > 1 else ''})"
                     )
         for i, (task, k, path) in enumerate(cues, 1):
-            replay(bus, [path], replay_opts)
+            replay(camera, [path], replay_opts)
             got = _collect(inbox, functools.partial(_cue_of_length, k=k))
             recs = [m for m in got if isinstance(m, TaskRecognition)]
             if not recs:
