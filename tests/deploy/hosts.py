@@ -63,7 +63,7 @@ class Hosts:
         return proc
 
     def router(self, host: str) -> subprocess.Popen[str]:
-        others = [f"-e=tcp/{a}:{PORT}" for h, a in ADDRESS.items() if h != host]
+        others = [arg for h, a in ADDRESS.items() if h != host for arg in ("-e", f"tcp/{a}:{PORT}")]
         return self.spawn(host, "run", "router", "-l", f"tcp/0.0.0.0:{PORT}", *others)
 
     def pipeline(self, db: Path, qos: str) -> None:
