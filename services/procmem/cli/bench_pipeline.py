@@ -31,12 +31,15 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import statistics
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 SIZES = ((320, 240), (640, 480))
+TLS_PAIRS = 3
+"""Alternating (plain, secured) lockstep passes per size with ``--secure``."""
 
 
 def register(sub: Any) -> None:
@@ -147,21 +150,22 @@ def _launched(
         yield launcher, port
 
 
-def lockstep_fps(
-    compose: Path, paths: list[Path], folder: Path, window: int, mode: str, secure: Path | None = None
-) -> dict[str, dict[str, Any]]:
-    """Frames/s through the processes for each recording, lockstep, acknowledged by recognition.
+@contextlib.contextmanager
+def _pipeline(
+    compose: Path, folder: Path, window: int, mode: str, secure: Path | None = None
+) -> Iterator[Callable[[Path], dict[str, Any]]]:
+    """A pipeline, and a function measuring one lockstep pass of a recording through it.
 
-    With each process's CPU time per frame during the measured pass (``replay`` is this process:
-    reading the file, publishing, waiting for acks). ``secure``: on a bus secured with that
-    ``procmem certs`` folder (this process replays as the camera's identity).
+    The pass is acknowledged by recognition; its figures are frames/s and each process's CPU time
+    per frame (``replay`` is this process: reading the file, publishing, waiting for acks).
+    ``secure``: on a bus secured with that ``procmem certs`` folder (this process replays as the
+    camera's identity).
     """
     import os
 
     from procmem.bus import Bus, BusConfig
     from procmem.recording.replay import ReplayOptions, replay
 
-    out = {}
     protocol, folder_name = ("tls", str(secure)) if secure else ("tcp", None)
     with (
         _launched(compose, folder, "deterministic", mode, secure) as (launcher, port),
@@ -170,13 +174,52 @@ def lockstep_fps(
         pids = {name: st.pid for name, st in launcher.status().items() if st.pid}
         pids["replay"] = os.getpid()
         opts = ReplayOptions(rate=0.0, lockstep=True, window=window, keys=("frame",), ack_from="recognition")
-        for path in paths:
-            replay(bus, [path], opts)  # warm-up: caches, publishers, the model's first calls
+
+        def measure(path: Path) -> dict[str, Any]:
             before = {name: cpu_s(pid) for name, pid in pids.items()}
             stats = replay(bus, [path], opts)
             cpu = {name: 1e3 * (cpu_s(pid) - before[name]) / stats.frames for name, pid in pids.items()}
-            out[path.stem] = {"fps": stats.frames / stats.seconds, "cpu_ms_per_frame": cpu}
+            return {"fps": stats.frames / stats.seconds, "cpu_ms_per_frame": cpu}
+
+        yield measure
+
+
+def lockstep_fps(
+    compose: Path, paths: list[Path], folder: Path, window: int, mode: str
+) -> dict[str, dict[str, Any]]:
+    """One measured lockstep pass per recording, after a warm-up pass (caches, publishers, models)."""
+    out = {}
+    with _pipeline(compose, folder, window, mode) as measure:
+        for path in paths:
+            measure(path)
+            out[path.stem] = measure(path)
     return out
+
+
+def tls_cost(
+    compose: Path, paths: list[Path], folder: Path, window: int, mode: str, pairs: int = TLS_PAIRS
+) -> dict[str, dict[str, list[float]]]:
+    """A plain and a secured pipeline side by side, passes alternating, so both see the same load."""
+    out = {}
+    with (
+        _pipeline(compose, folder, window, mode) as plain,
+        _pipeline(compose, folder, window, mode, certs(folder)) as secured,
+    ):
+        for path in paths:
+            plain(path), secured(path)  # warm-up
+            runs = [(plain(path), secured(path)) for _ in range(pairs)]
+            out[path.stem] = {
+                "plain_fps": [p["fps"] for p, _ in runs],
+                "secure_fps": [t["fps"] for _, t in runs],
+                "ratio": [t["fps"] / p["fps"] for p, t in runs],
+                "plain_cpu_ms": [sum(p["cpu_ms_per_frame"].values()) for p, _ in runs],
+                "secure_cpu_ms": [sum(t["cpu_ms_per_frame"].values()) for _, t in runs],
+            }
+    return out
+
+
+def _spread(values: list[float], fmt: str) -> str:
+    return f"{statistics.median(values):{fmt}} ({min(values):{fmt}}-{max(values):{fmt}})"
 
 
 def certs(folder: Path) -> Path:
@@ -292,11 +335,7 @@ def run(args: argparse.Namespace) -> int:
         folder = Path(tmp)
         paths = [render(folder, w, h) for w, h in SIZES]
         pipeline = lockstep_fps(args.compose, paths, folder, args.window, args.mode)
-        secured = (
-            lockstep_fps(args.compose, paths, folder, args.window, args.mode, certs(folder))
-            if args.secure
-            else {}
-        )
+        secured = tls_cost(args.compose, paths, folder, args.window, args.mode) if args.secure else {}
         for (w, h), path in zip(SIZES, paths, strict=True):
             baseline = in_process(path)
             fig = pipeline[path.stem]
@@ -309,12 +348,7 @@ def run(args: argparse.Namespace) -> int:
                 "bound_fps": bounds(fig["cpu_ms_per_frame"]),
             }
             if secured:
-                tls = secured[path.stem]
-                results["sizes"][f"{w}x{h}"]["secure"] = {
-                    "fps": tls["fps"],
-                    "ratio_to_plain": tls["fps"] / fig["fps"],
-                    "cpu_ms_per_frame": tls["cpu_ms_per_frame"],
-                }
+                results["sizes"][f"{w}x{h}"]["secure"] = secured[path.stem]
         if args.live_s > 0:
             results["live"] = live(args.compose, paths[0], folder, args.live_s, args.mode)
     if args.json:
@@ -328,15 +362,19 @@ def run(args: argparse.Namespace) -> int:
     for size, fig in results["sizes"].items():
         print(f"{size:<9} {fig['pipeline_fps']:>13.1f} {fig['in_process_fps']:>15.1f} {fig['ratio']:>6.2f}")
     if args.secure:
-        print("the same pass on a secured bus (mTLS + ACL), in the same run")
         print(
-            f"{'size':<9} {'secured fps':>13} {'plain fps':>15} {'ratio':>6} {'CPU ms/frame':>13} {'plain':>6}"
+            f"a plain and a secured (mTLS + ACL) pipeline side by side, {TLS_PAIRS} alternating pairs of "
+            "passes: median (min-max)"
+        )
+        print(
+            f"{'size':<9} {'secured/plain fps':>22} {'secured fps':>12} {'plain fps':>10} {'CPU ms/frame':>15}"
         )
         for size, fig in results["sizes"].items():
             tls = fig["secure"]
             print(
-                f"{size:<9} {tls['fps']:>13.1f} {fig['pipeline_fps']:>15.1f} {tls['ratio_to_plain']:>6.2f} "
-                f"{sum(tls['cpu_ms_per_frame'].values()):>13.2f} {sum(fig['cpu_ms_per_frame'].values()):>6.2f}"
+                f"{size:<9} {_spread(tls['ratio'], '.2f'):>22} {statistics.median(tls['secure_fps']):>12.1f} "
+                f"{statistics.median(tls['plain_fps']):>10.1f} "
+                f"{statistics.median(tls['secure_cpu_ms']):>7.2f} / {statistics.median(tls['plain_cpu_ms']):.2f}"
             )
     print("CPU ms per frame during the lockstep pass (user + system, all threads of each process)")
     names = list(next(iter(results["sizes"].values()))["cpu_ms_per_frame"])
