@@ -46,6 +46,24 @@ def leaves() -> list[tuple[str, ...]]:
 
 COMMANDS = leaves()
 
+CUE = "recordings/cue/sort-toys-cue1.mcap"
+HRT1 = (
+    "tests/fixtures/hrt1",
+    "--color",
+    "rgb/*.jpg",
+    "--depth",
+    "depth/*.png",
+    "--fx",
+    "574",
+    "--fy",
+    "574",
+    "--cx",
+    "320",
+    "--cy",
+    "240",
+)
+"""Real frames in the fixtures, for the flags after the folder."""
+
 FILE_ARGS: list[tuple[tuple[str, ...], tuple[str, ...]]] = [
     # (command line with {F} for the path, the kinds of path that are wrong there)
     (("demo", "--compose", "{F}", "--out", "{T}/demo"), ("missing", "directory", "empty", "garbage")),
@@ -66,7 +84,41 @@ FILE_ARGS: list[tuple[tuple[str, ...], tuple[str, ...]]] = [
     (("eval", "executions", "--recordings", "{F}"), KINDS),
     (("eval", "perception", "--recordings", "{F}"), KINDS),
     (("eval", "perception", "--recordings", "recordings/cue/sort-toys-cue1.mcap", "--model", "{F}"), KINDS),
-    (("eval", "plane", "--frames", "{F}", "--fx", "500", "--fy", "500", "--cx", "160", "--cy", "120"), KINDS),
+    (
+        (
+            "eval",
+            "plane",
+            "{F}",
+            "--color",
+            "*.png",
+            "--depth",
+            "*.png",
+            "--fx",
+            "500",
+            "--fy",
+            "500",
+            "--cx",
+            "160",
+            "--cy",
+            "120",
+        ),
+        KINDS,
+    ),
+    (("eval", "plane", *HRT1, "--camera", "{F}"), KINDS),
+    (("eval", "plane", *HRT1, "--truth", "{F}"), KINDS),
+    (("eval", "plane", *HRT1, "--skin", "{F}"), KINDS),
+    (("eval", "plane", *HRT1, "--out", "{F}"), ("empty", "garbage")),
+    (("import", "frames", *HRT1, "--camera", "{F}", "-o", "{T}/x.mcap"), KINDS),
+    (("import", "frames", *HRT1, "-o", "{F}"), OUTPUTS),
+    (("teach", "{F}", "--acted-on", "toy", "-o", "{T}/m.npz"), KINDS),
+    (("teach", CUE, "--acted-on", "toy", "--model", "{F}", "-o", "{T}/m.npz"), KINDS),
+    (("teach", CUE, "--acted-on", "toy", "--skin", "{F}", "-o", "{T}/m.npz"), KINDS),
+    (("teach", CUE, "--acted-on", "toy", "-o", "{F}"), OUTPUTS),
+    (("executions", "{F}"), KINDS),
+    (("executions", CUE, "--model", "{F}"), KINDS),
+    (("executions", CUE, "--skin", "{F}"), KINDS),
+    (("executions", CUE, "--contact-sheet", "{F}"), OUTPUTS),
+    (("eval", "executions", "--recordings", CUE, "--model", "{F}"), KINDS),
     (("eval", "skin", "--data", "{F}"), KINDS),
     (("eval", "memory", "--dataset", "cad120", "--data", "{F}"), KINDS),
     (("eval", "memory", "--dataset", "captaincook4d", "--data", "{F}"), KINDS),
@@ -78,7 +130,7 @@ FILE_ARGS: list[tuple[tuple[str, ...], tuple[str, ...]]] = [
     (("run", "memory", "--db", "{F}", "-e", NOBODY), ("directory", "empty", "garbage")),
     (("run", "memory", "--params", "{F}", "--db", "{T}/m.sqlite3", "-e", NOBODY), KINDS),
     (("run", "recognition", "--model", "{F}", "-e", NOBODY), KINDS),
-    (("run", "segmentation", "--skin-model", "{F}", "-e", NOBODY), KINDS),
+    (("run", "segmentation", "--skin", "{F}", "-e", NOBODY), KINDS),
     (("run", "capture", "--source", "mcap:{F}", "-e", NOBODY), KINDS),
     (("run", "capture", "--source", "tum:{F}", "-e", NOBODY), KINDS),
     (("run", "router", "-c", "{F}", "-l", "tcp/127.0.0.1:0"), KINDS),
@@ -119,7 +171,11 @@ def test_every_command_is_covered() -> None:
         argv[:2] if argv[0] in ("run", "eval", "import", "export", "memory") else argv[:1]
         for argv, _ in FILE_ARGS
     }
-    takes_files = {c for c in COMMANDS if c[0] in ("demo", "up", "info", "replay", "record", "sim", "train")}
+    takes_files = {
+        c
+        for c in COMMANDS
+        if c[0] in ("demo", "up", "info", "replay", "record", "sim", "train", "teach", "executions")
+    }
     assert takes_files <= covered
 
 

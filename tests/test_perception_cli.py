@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.conftest import FIXTURES, procmem_cmd
+from tests.conftest import FIXTURES, ROOT, procmem_cmd
 from tests.core.scenes import QVGA, table_scene, tilted_normal
 from tests.images import imread
 
@@ -67,47 +68,87 @@ def test_perception_commands_fail_in_one_line(tmp_path: Path) -> None:
         ("train", "--recordings", str(tmp_path / "none-*.mcap"), "--out", str(tmp_path / "m.npz")),
         ("eval", "perception", "--recordings", str(tmp_path / "x.mcap"), "--model", str(tmp_path / "no.npz")),
         ("eval", "skin", "--data", str(tmp_path / "missing.txt")),
-        ("eval", "plane", "--frames", str(tmp_path)),
+        (
+            "eval",
+            "plane",
+            str(tmp_path),
+            "--color",
+            "*.png",
+            "--depth",
+            "*.png",
+            "--out",
+            str(tmp_path / "o"),
+        ),
     ):
         done = procmem(*args)
         assert done.returncode == 2, args
         assert done.stderr.count("\n") == 1 and done.stderr.startswith("procmem: error: "), done.stderr
 
 
-def test_eval_skin_on_the_uci_subset(tmp_path: Path) -> None:
+def test_eval_skin_on_the_uci_subset_and_labelled_hrt1_pixels(tmp_path: Path) -> None:
     out = tmp_path / "skin.npz"
+    masks = tmp_path / "masks"
+    masks.mkdir()
+    shutil.copy(ROOT / "labels/hrt1-skin/task_1/000012.png", masks)  # the fixture frame's labels
     done = procmem(
-        "eval", "skin", "--data", str(FIXTURES / "uci-skin-subset.txt"), "--json", "--write-model", str(out)
-    )
+        "eval", "skin", "--data", str(FIXTURES / "uci-skin-subset.txt"), "--images", str(FIXTURES / "hrt1/rgb"),
+        "--masks", str(masks), "--held-out-images", str(FIXTURES / "hrt1/rgb"), "--held-out-masks", str(masks),
+        "--within-rule", "--json", "--write-model", str(out),
+    )  # fmt: skip
     assert done.returncode == 0, done.stderr
     r = json.loads(done.stdout)
-    assert r["pixels"]["test"] == 1350 and r["pixels"]["train"] == 3150
-    assert r["rule"]["balanced_accuracy"] > 0.95
-    assert r["histogram"]["balanced_accuracy"] > 0.85
+    assert r["pixels"]["data"] == 1350 and r["pixels"]["images"] > 200_000
+    assert (
+        r["data"]["rule"]["balanced_accuracy"] > 0.95 and r["data"]["histogram"]["balanced_accuracy"] > 0.85
+    )
+    # the YCrCb box takes the cream tabletop for skin; the histogram, taught real skin, does not
+    rule, hist = r["images"]["rule"], r["images"]["histogram"]
+    assert rule["true_negative_rate"] < 0.9 < hist["true_negative_rate"] and hist["true_positive_rate"] > 0.8
     from procmem.persistence.models import load_skin
 
-    assert load_skin(out).lut_.sum() > 0
+    model = load_skin(out)
+    assert model.lut_.sum() > 0 and model.within_rule
+    done = procmem("eval", "skin", "--images", str(FIXTURES / "hrt1/rgb"))
+    assert done.returncode == 2 and "together" in done.stderr and done.stderr.count("\n") == 1
 
 
 def test_eval_plane_recovers_the_known_table_and_writes_overlays(tmp_path: Path) -> None:
-    bgr, depth, _ = table_scene()
+    bgr, depth, boxes = table_scene()
     frames = tmp_path / "frames"
     frames.mkdir()
     cv2.imwrite(str(frames / "a_rgb.png"), bgr)
     cv2.imwrite(str(frames / "a_depth.png"), (depth * 5000).astype(np.uint16))
+    cv2.imwrite(str(frames / "a_mask.png"), np.zeros(depth.shape, np.uint8))
+    x, y, w, h = boxes["hand"]
+    truth = tmp_path / "truth.json"
+    truth.write_text(
+        json.dumps({"frames": {"a_rgb": {"table": [[10, 230]], "objects": 2, "hand": [x, y, w, h]}}})
+    )
     out = tmp_path / "overlays"
     intr = ["--fx", str(QVGA.fx), "--fy", str(QVGA.fy), "--cx", str(QVGA.cx), "--cy", str(QVGA.cy)]
-    done = procmem(
-        "eval", "plane", "--frames", str(frames), "--depth-scale", "5000", *intr, "--out", str(out), "--json"
-    )
+    globs = ["--color", "*_rgb.png", "--depth", "*_depth.png", "--depth-scale", "5000", *intr]
+    args = [*globs, "--mask", "*_mask.png", "--truth", str(truth), "--out", str(out)]
+    done = procmem("eval", "plane", str(frames), *args, "--json")
     assert done.returncode == 0, done.stderr
-    (row,) = json.loads(done.stdout)["frames"]
-    assert row["status"] == "ok" and row["objects"] == 2 and row["hand"]
-    assert np.allclose(row["normal"], tilted_normal(), atol=0.01) and abs(row["d"] - 0.8) < 0.01
+    report = json.loads(done.stdout)
+    (row,) = report["frames"]
+    assert row["status"] == "ok" and row["objects"] == 2 and row["true_objects"] == 2
+    assert row["table"] is True and row["hand_verdict"] == "hit" and row["iou"] == 0.0
+    assert np.allclose(row["plane"][:3], tilted_normal(), atol=0.01) and abs(row["plane"][3] - 0.8) < 0.01
+    assert report["summary"]["table"] == [1, 1] and report["summary"]["hand_found"] == [1, 1]
     overlay = imread(row["overlay"])
-    assert overlay is not None and overlay.shape == bgr.shape
-    done = procmem("eval", "plane", "--frames", str(frames), "--out", str(out))
-    assert done.returncode == 2 and "--fx" in done.stderr
+    assert overlay is not None and overlay.shape == bgr.shape and Path(row["overlay"]).parent == out
+    done = procmem("eval", "plane", str(frames), *args, "--hand-free")
+    assert done.returncode == 0 and "hand_where_none: 1/1" in done.stdout, done.stdout
+    for bad, says in (
+        (["--fx", "1"], "give --fy --cx --cy or --camera"),
+        (["--mask", "nothing*.png"], "matches no file"),
+        (["--truth", str(frames / "a_rgb.png")], "--truth"),
+    ):
+        done = procmem("eval", "plane", str(frames), "--color", "*_rgb.png", "--depth", "*_depth.png",
+                       "--depth-scale", "5000", *(intr if bad[0] != "--fx" else bad), *(bad if bad[0] != "--fx" else []),
+                       "--out", str(out))  # fmt: skip
+        assert done.returncode == 2 and says in done.stderr and done.stderr.count("\n") == 1, done.stderr
 
 
 def test_bench_perception_prints_both_stages(tmp_path: Path) -> None:

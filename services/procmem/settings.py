@@ -15,6 +15,9 @@ variable               setting                                             defau
 ``PROCMEM_SECURE``     a ``procmem certs`` folder: mTLS (``--secure``)     none
 ``PROCMEM_IDENTITY``   whose certificate, with ``--secure`` (``--identity``)  the program's own
 ``PROCMEM_ZENOH_CONFIG``  a Zenoh JSON5 config file (``-c``)               none
+``PROCMEM_MODEL``      recognition's perception model (``--model``)        the bundled model
+``PROCMEM_SKIN``       segmentation's skin detector (``--skin``):           ``rule``
+                       ``rule``, ``histogram`` or a skin model file
 =====================  ==================================================  ======================
 """
 
@@ -43,6 +46,8 @@ LOG_ENV = "PROCMEM_LOG"
 SECURE_ENV = "PROCMEM_SECURE"
 IDENTITY_ENV = "PROCMEM_IDENTITY"
 ZENOH_CONFIG_ENV = "PROCMEM_ZENOH_CONFIG"
+MODEL_ENV = "PROCMEM_MODEL"
+SKIN_ENV = "PROCMEM_SKIN"
 MODES = ("client", "peer", "router")
 QOS_MODES: tuple[QosMode, ...] = ("live", "deterministic")
 _NAMESPACE = re.compile(r"^[A-Za-z0-9_\-]+$")
@@ -82,6 +87,17 @@ def secure_folder(flag: str | None = None, env: Mapping[str, str] | None = None)
 def log_level(env: Mapping[str, str] | None = None) -> str:
     """The default of ``--log-level``: ``$PROCMEM_LOG`` or ``info``."""
     return _env(LOG_ENV, env) or "info"
+
+
+def model(flag: str | None = None, env: Mapping[str, str] | None = None) -> str | None:
+    """The perception model file: ``--model``, then ``$PROCMEM_MODEL``; None for the bundled one."""
+    return flag or _env(MODEL_ENV, env)
+
+
+def skin(flag: str | None = None, env: Mapping[str, str] | None = None) -> str:
+    """The skin detector: ``--skin``, then ``$PROCMEM_SKIN``, then ``rule`` (``histogram`` is the
+    bundled skin model; anything else a skin model file)."""
+    return flag or _env(SKIN_ENV, env) or "rule"
 
 
 @dataclass(frozen=True, slots=True)

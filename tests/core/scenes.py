@@ -30,24 +30,34 @@ def tilted_normal(degrees: float = 40.0) -> np.ndarray:
     return np.array([0.0, -np.sin(t), -np.cos(t)])
 
 
-def table_scene(seed: int = 0) -> tuple[np.ndarray, np.ndarray, dict[str, list[int]]]:
-    """A grey textured table 0.8 m away, two boxes standing on it and a skin hand touching one.
+def table_scene(seed: int = 0, arm: bool = True) -> tuple[np.ndarray, np.ndarray, dict[str, list[int]]]:
+    """A grey textured table 0.8 m away, two boxes standing on it and a skin forearm entering from
+    the right border whose hand touches one.
 
-    Returns (bgr, depth metres, boxes by name). Boxes are fronto-parallel slabs 6-8 cm closer
-    than the table; the hand touches the right box at the same depth.
+    Returns (bgr, depth metres, boxes by name: ``arm`` the whole skin region, ``hand`` its hand
+    end, 13 cm from its tip at its depth). Boxes are fronto-parallel slabs 6-8 cm closer than
+    the table; the arm floats at the right box's depth.
     """
     rng = np.random.default_rng(seed)
     n = tilted_normal()
     depth = plane_depth(n, 0.8)
     bgr = np.clip(rng.normal(110, 8, (240, 320, 3)), 0, 255).astype(np.uint8)
-    boxes = {"left": [60, 100, 40, 50], "right": [180, 90, 50, 60], "hand": [230, 100, 70, 30]}
+    boxes = {"left": [60, 100, 40, 50], "right": [180, 90, 50, 60], "arm": [230, 100, 90, 30]}
+    if not arm:
+        del boxes["arm"]
     for name, (x, y, w, h) in boxes.items():
         z = depth[y + h - 1, x : x + w].mean() - (0.06 if name == "left" else 0.08)
+        if name == "arm":
+            z = depth[boxes["right"][1] + boxes["right"][3] - 1, 180:230].mean() - 0.08
         depth[y : y + h, x : x + w] = z
-        color = SKIN_BGR if name == "hand" else ((40, 160, 40) if name == "left" else (200, 60, 30))
+        color = SKIN_BGR if name == "arm" else ((40, 160, 40) if name == "left" else (200, 60, 30))
         bgr[y : y + h, x : x + w] = color
-        if name != "hand":  # texture, so patches are not flat
+        if name != "arm":  # texture, so patches are not flat
             bgr[y : y + h : 6, x : x + w] = 20
+    if arm:
+        x, y, _, h = boxes["arm"]
+        reach = int(0.13 * QVGA.fx / float(depth[y, x]))
+        boxes["hand"] = [x, y, reach + 1, h]
     return bgr, depth, boxes
 
 

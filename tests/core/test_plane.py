@@ -63,8 +63,23 @@ def test_draws_are_one_generators_batches_in_turn():
     from procmem.core.plane import _draws
 
     rng = np.random.default_rng(5)
-    expected = [rng.integers(0, 97, size=(4, 3)) for _ in range(3)]
+    expected = [rng.integers(0, 97, size=(k, 3)) for k in (4, 9, 4)]
     for _ in range(2):  # the second time the first batch comes from the cache
-        draws = _draws(97, 5, 4)
+        draws = _draws(97, 5, 4, iter([9, 4]))
         for batch in expected:
             np.testing.assert_array_equal(next(draws), batch)
+
+
+def test_the_stopping_rule_needs_only_find_planes_that_matter():
+    """With ``min_count``, RANSAC stops after the draws that would have found a plane that large."""
+    rng = np.random.default_rng(1)
+    table = np.column_stack([rng.uniform(-0.5, 0.5, (300, 2)), np.full(300, 1.0)])
+    clutter = rng.uniform(-0.5, 0.5, (900, 3)) + [0, 0, 1.5]
+    points = np.vstack([table, clutter])
+    loose = fit_plane(points, min_inlier_fraction=0.0)
+    assert loose is not None and abs(abs(loose.normal[2]) - 1) < 1e-3 and abs(loose.d - 1.0) < 1e-3
+    # a quarter of the points: k = log(1 - 0.999) / log(1 - 0.25^3) = 439 draws would be needed
+    assert 300 < loose.iterations <= 1000
+    # only planes of half the points matter: log(1 - 0.999) / log(1 - 0.5^3) = 52 draws
+    quick = fit_plane(points, min_inlier_fraction=0.0, min_count=600)
+    assert quick is not None and quick.iterations <= 52 + 12

@@ -104,7 +104,6 @@ def test_a_carried_object_past_the_border_stays_a_floating_piece_at_the_border_g
 def test_region_statistics_of_a_known_bar():
     from procmem.core.plane import rays
     from procmem.core.regions import region
-    from procmem.core.segment import _table_region
 
     rng = np.random.default_rng(2)
     depth = rng.uniform(0.7, 0.9, (240, 320)).astype(np.float32)
@@ -123,10 +122,3 @@ def test_region_statistics_of_a_known_bar():
     assert r.angle == 0.0 and r.patch.shape == (32, 32)
     diagonal = region(np.eye(12, dtype=bool), [0, 0, 12, 12], 12, depth, h, grey, QVGA)
     assert abs(diagonal.angle - 45.0) < 1e-9  # y down: the main diagonal is at +45 degrees
-    # the table hull drawn in a window is the window of the hull drawn on the whole image
-    ys, xs = np.mgrid[:240, :320]
-    table = np.where(xs > ys + 40, 0.0, 0.05).astype(np.float32)  # on the plane: a triangle
-    whole = _table_region(table, 0.02, 8, (slice(0, None), slice(0, None)))
-    window = (slice(30, 200), slice(40, 300))
-    assert whole[window].any() and not whole[window].all()
-    assert np.array_equal(_table_region(table, 0.02, 8, window), whole[window])

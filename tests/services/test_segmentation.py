@@ -37,4 +37,4 @@ def test_the_segmentation_process_over_the_bus(router, bus_cfg):
 
 
 def test_bad_skin_model_is_a_start_up_error(tmp_path):
-    assert_start_up_error("segmentation", "--skin-model", str(tmp_path / "none.npz"))
+    assert_start_up_error("segmentation", "--skin", str(tmp_path / "none.npz"))

@@ -29,6 +29,13 @@ def _hypothesis(r: Region) -> messages.Hypothesis:
     )
 
 
+def unit(vector: list[float]) -> np.ndarray | None:
+    """A message's direction as a unit vector, or None when it has none (zero or not finite)."""
+    v = np.asarray(vector, np.float64)
+    norm = float(np.linalg.norm(v))
+    return v / norm if np.isfinite(norm) and norm > 0 else None
+
+
 def segment_frame(
     frame: messages.Frame, params: SegmentParams | None = None, skin: SkinHistogram | None = None
 ) -> tuple[messages.Hypotheses, Segmentation]:
@@ -45,6 +52,7 @@ def segment_frame(
             Intrinsics(frame.fx, frame.fy, frame.cx, frame.cy),
             params or SegmentParams(),
             skin,
+            None if frame.gravity is None else unit(frame.gravity),
         )
     msg = messages.Hypotheses(
         seq=frame.seq,

@@ -51,19 +51,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from procmem.cli._frames import INTRINSICS, add_frame_args, frame_files
 from procmem.errors import ConfigError
-
-INTRINSICS = ("fx", "fy", "cx", "cy")
-
-
-def _vector(text: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not three comma-separated numbers") from None
-    if len(values) != 3:
-        raise argparse.ArgumentTypeError(f"{text!r} is not three comma-separated numbers")
-    return values
 
 
 def register(sub: Any) -> None:
@@ -75,23 +64,9 @@ def register(sub: Any) -> None:
     )
     kinds = p.add_subparsers(dest="import_kind", metavar="FORMAT", required=True)
     frames = kinds.add_parser("frames", help="any folder of colour and depth images (globs)")
-    frames.add_argument("folder", type=Path, metavar="DIR")
-    frames.add_argument("--color", required=True, metavar="GLOB", help="colour images, relative to DIR")
-    frames.add_argument(
-        "--depth", required=True, metavar="GLOB", help="depth images or .npy, relative to DIR"
-    )
-    frames.add_argument("--depth-scale", type=float, metavar="UNITS_PER_METRE", help="depth units per metre")
-    for name in INTRINSICS:
-        frames.add_argument(f"--{name}", type=float, help=f"intrinsic {name}, pixels")
-    frames.add_argument("--camera", type=Path, metavar="FILE", help="JSON camera file instead of the flags")
+    add_frame_args(frames)
     frames.add_argument("--fps", type=float, required=True, help="frame rate the stamps are spaced at")
     frames.add_argument("--task", metavar="NAME", help="a demonstration of NAME (default: a cue)")
-    where = frames.add_mutually_exclusive_group()
-    where.add_argument(
-        "--pose", metavar="GLOB", help="camera-to-world transforms (world z up), relative to DIR"
-    )
-    where.add_argument("--gravity", type=_vector, metavar="X,Y,Z", help="gravity in the camera frame")
-    frames.add_argument("--swap-rb", action="store_true", help="colour files hold R and B swapped")
     frames.add_argument("--frame-id", default="camera", help="camera frame name (camera)")
     tum = kinds.add_parser("tum", help="a TUM RGB-D sequence folder")
     tum.add_argument("folder", type=Path)
@@ -126,25 +101,6 @@ def register(sub: Any) -> None:
         q.set_defaults(func=run)
 
 
-def camera_of(args: argparse.Namespace) -> Any:
-    """The Camera of ``import frames``' flags over its ``--camera`` file (either may be partial)."""
-    from procmem.recording.importers import Camera, read_camera
-
-    given = {k: getattr(args, k) for k in INTRINSICS}
-    scale = args.depth_scale
-    if args.camera is not None:
-        path = args.camera if args.camera.exists() or args.camera.is_absolute() else args.folder / args.camera
-        cam = read_camera(path)
-        given = {k: v if v is not None else getattr(cam, k) for k, v in given.items()}
-        scale = scale if scale is not None else cam.depth_scale
-    missing = [k for k, v in given.items() if v is None]
-    if missing:
-        raise ConfigError("intrinsics", None, f"give --{' --'.join(missing)} or --camera FILE")
-    if not (given["fx"] > 0 and given["fy"] > 0) or (scale is not None and not scale > 0):
-        raise ConfigError("intrinsics", given, "fx, fy and --depth-scale must be positive")
-    return Camera(**given, depth_scale=scale)
-
-
 def run(args: argparse.Namespace) -> int:
     from procmem import settings
     from procmem.recording import importers
@@ -154,18 +110,7 @@ def run(args: argparse.Namespace) -> int:
     if args.import_kind == "rosbag2":
         return run_rosbag2(args, namespace)
     if args.import_kind == "frames":
-        files = importers.frame_files(
-            args.folder,
-            args.color,
-            args.depth,
-            camera_of(args),
-            args.fps,
-            poses=args.pose,
-            gravity=args.gravity,
-            swap_rb=args.swap_rb,
-            frame_id=args.frame_id,
-        )
-        frames = importers.read_frames(files)
+        frames = importers.read_frames(frame_files(args, args.fps, args.frame_id))
         task, demonstration = (args.task, True) if args.task else (args.folder.resolve().name, False)
     elif args.import_kind == "tum":
         frames = importers.read_tum(args.folder, args.camera, args.max_difference)

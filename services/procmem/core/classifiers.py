@@ -19,12 +19,19 @@ class LinearOvR:
     """Linear one-vs-rest classifier; saved and loaded through ``to_arrays``/``from_arrays``."""
 
     def __init__(
-        self, *, C: float = 1.0, loss: str = "hinge", max_iter: int = 20000, scale_from: int | None = None
+        self,
+        *,
+        C: float = 1.0,
+        loss: str = "hinge",
+        max_iter: int = 20000,
+        scale_from: int | None = None,
+        class_weight: str | None = None,
     ):
         self.C = C
         self.loss = loss
         self.max_iter = max_iter
         self.scale_from = scale_from
+        self.class_weight = class_weight
 
     def _scaled(self, X: np.ndarray) -> np.ndarray:
         return (np.asarray(X, np.float64) - self.mean_) / self.scale_
@@ -46,7 +53,14 @@ class LinearOvR:
         self.classes_ = np.unique(y)
         if len(self.classes_) < 2:
             raise ValueError(f"need at least 2 classes to train, got {list(self.classes_)}")
-        svm = LinearSVC(C=self.C, loss=self.loss, dual=True, max_iter=self.max_iter, random_state=0)
+        svm = LinearSVC(
+            C=self.C,
+            loss=self.loss,
+            dual=True,
+            max_iter=self.max_iter,
+            random_state=0,
+            class_weight=self.class_weight,
+        )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
             svm.fit(self._scaled(X), y)
@@ -59,19 +73,47 @@ class LinearOvR:
         return self
 
     def decision_function(self, X: np.ndarray) -> np.ndarray:
-        """(n, M) decision values w_i^T x + b_i."""
-        return np.asarray(X, np.float64) @ self.coef_.T + self.intercept_
+        """(n, M) decision values w_i^T x + b_i; a class with several rows (``extend``) scores
+        the largest of them."""
+        values = np.asarray(X, np.float64) @ self.coef_.T + self.intercept_
+        rows = getattr(self, "rows_", None)
+        if rows is None:
+            return values
+        out = np.full((len(values), len(self.classes_)), -np.inf)
+        for row, k in enumerate(rows):
+            np.maximum(out[:, k], values[:, row], out=out[:, k])
+        return out
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         return self.classes_[np.argmax(self.decision_function(X), axis=1)]
 
+    def extend(self, label: str, coef: np.ndarray, intercept: float) -> LinearOvR:
+        """Add one linear detector for ``label`` (a new class, or another view of one it knows:
+        a real object the renders' class never saw); every other class keeps its weights."""
+        rows = getattr(self, "rows_", None)
+        rows = list(range(len(self.classes_))) if rows is None else list(rows)
+        names = [str(c) for c in self.classes_]
+        if label not in names:
+            names.append(label)
+        rows.append(names.index(label))
+        self.coef_ = np.vstack([self.coef_, np.asarray(coef, np.float64)[None, :]])
+        self.intercept_ = np.append(self.intercept_, float(intercept))
+        self.classes_ = np.asarray(names, dtype=str)
+        self.rows_ = np.asarray(rows, np.int64)
+        return self
+
     def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
-        """The learned arrays, named ``<prefix>_coef`` etc. (class names as a unicode array)."""
-        return {
+        """The learned arrays, named ``<prefix>_coef`` etc. (class names as a unicode array;
+        ``<prefix>_rows``, each row's class index, once ``extend`` has added rows)."""
+        arrays = {
             f"{prefix}_coef": self.coef_,
             f"{prefix}_intercept": self.intercept_,
             f"{prefix}_classes": np.asarray(self.classes_, dtype=str),
         }
+        rows = getattr(self, "rows_", None)
+        if rows is not None:
+            arrays[f"{prefix}_rows"] = np.asarray(rows, np.int64)
+        return arrays
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], prefix: str) -> LinearOvR:
@@ -79,8 +121,14 @@ class LinearOvR:
         model.coef_ = np.asarray(arrays[f"{prefix}_coef"], np.float64)
         model.intercept_ = np.asarray(arrays[f"{prefix}_intercept"], np.float64)
         model.classes_ = np.asarray(arrays[f"{prefix}_classes"], dtype=str)
-        if model.coef_.shape[0] != len(model.classes_) or model.intercept_.shape != (len(model.classes_),):
-            raise ValueError(f"{prefix}: {model.coef_.shape} weights for {len(model.classes_)} classes")
+        n = len(model.classes_)
+        if f"{prefix}_rows" in arrays:
+            model.rows_ = np.asarray(arrays[f"{prefix}_rows"], np.int64)
+            n = len(model.rows_)
+            if model.rows_.min(initial=0) < 0 or model.rows_.max(initial=0) >= len(model.classes_):
+                raise ValueError(f"{prefix}: row classes outside the {len(model.classes_)} classes")
+        if model.coef_.shape[0] != n or model.intercept_.shape != (n,):
+            raise ValueError(f"{prefix}: {model.coef_.shape} weights for {n} rows")
         return model
 
 

@@ -1,9 +1,10 @@
-"""RANSAC table-plane fit on sparse 3-D points, and per-pixel height above that plane.
+"""RANSAC planes on sparse 3-D points, and per-pixel height above a plane.
 
 Hypotheses are drawn in batches and scored together as one matrix product; the loop stops by
-the PCL/Open3D rule k = log(1-p)/log(1-w^3), w the best inlier ratio so far. The winner is refit
-by least squares (smallest eigenvector of the inlier covariance) and oriented so that the camera
-lies on its positive side: heights of things standing on the table are positive.
+the PCL/Open3D rule k = log(1-p)/log(1-w^3), w the best inlier ratio so far (or the smallest
+ratio a plane must have to matter, if larger). The winner is refit by least squares (smallest
+eigenvector of the inlier covariance) and oriented so that the camera lies on its positive side:
+heights of things standing on the table are positive.
 """
 
 from __future__ import annotations
@@ -39,6 +40,14 @@ class Plane:
         return [float(v) for v in (*self.normal, self.d)]
 
 
+MAX_BATCH = 256
+"""Most hypotheses scored at once after the first batch (a 256 x N distance matrix)."""
+PRESCORE_POINTS = 128
+PRESCORED = 16
+MAX_FLOOR = 0.99
+"""The stopping rule's smallest useful inlier ratio is capped below 1 (where it has no value)."""
+
+
 @functools.cache
 def rays(height: int, width: int, intr: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
     """Normalised image coordinates (x/z, y/z) of every pixel, float32 HxW each."""
@@ -47,14 +56,20 @@ def rays(height: int, width: int, intr: Intrinsics) -> tuple[np.ndarray, np.ndar
     return np.broadcast_to(u[None, :], (height, width)), np.broadcast_to(v[:, None], (height, width))
 
 
-def sample_points(depth: np.ndarray, intr: Intrinsics, stride: int) -> np.ndarray:
-    """3-D points (N, 3) of the valid pixels on a grid every ``stride`` pixels."""
+def sample_grid(depth: np.ndarray, intr: Intrinsics, stride: int) -> tuple[np.ndarray, np.ndarray]:
+    """3-D points (N, 3) of the valid pixels on a grid every ``stride`` pixels (from ``stride // 2``),
+    in raster order, and the grid's boolean mask of those pixels."""
     xn, yn = rays(depth.shape[0], depth.shape[1], intr)
     s = slice(stride // 2, None, stride)
     z = depth[s, s]
     ok = z > 0
     zs = z[ok]
-    return np.stack([xn[s, s][ok] * zs, yn[s, s][ok] * zs, zs], axis=1).astype(np.float64)
+    return np.stack([xn[s, s][ok] * zs, yn[s, s][ok] * zs, zs], axis=1).astype(np.float64), ok
+
+
+def sample_points(depth: np.ndarray, intr: Intrinsics, stride: int) -> np.ndarray:
+    """3-D points (N, 3) of the valid pixels on a grid every ``stride`` pixels."""
+    return sample_grid(depth, intr, stride)[0]
 
 
 def _refit(points: np.ndarray) -> tuple[np.ndarray, float]:
@@ -99,13 +114,21 @@ def _first_batch(n: int, seed: int, batch: int) -> np.ndarray:
     return tri
 
 
-def _draws(n: int, seed: int, batch: int) -> Iterator[np.ndarray]:
-    """Batches of index triples: the cached first one, then the same generator's next draws."""
+def _draws(n: int, seed: int, batch: int, sizes: Iterator[int]) -> Iterator[np.ndarray]:
+    """Batches of index triples: the cached first one (``batch`` triples), then the same
+    generator's next draws, each as many triples as ``sizes`` asks for at that point."""
     yield _first_batch(n, seed, batch)
     rng = np.random.default_rng(seed)
     rng.integers(0, n, size=(batch, 3))  # past the first batch
-    while True:
-        yield rng.integers(0, n, size=(batch, 3))
+    for size in sizes:
+        yield rng.integers(0, n, size=(size, 3))
+
+
+def _counts(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray, threshold: float) -> np.ndarray:
+    """Inliers of each plane (normals (K, 3), offsets (K,)) among ``points`` (N, 3)."""
+    distance = points @ normals.T
+    distance += offsets
+    return np.count_nonzero(np.abs(distance, out=distance) < threshold, axis=0)
 
 
 def fit_plane(
@@ -117,32 +140,51 @@ def fit_plane(
     max_iterations: int = 1000,
     min_points: int = 30,
     min_inlier_fraction: float = 0.15,
+    min_count: int = 0,
     seed: int = 0,
 ) -> Plane | None:
     """The dominant plane of ``points`` (N, 3), or None when too few points support one.
 
     ``batch`` 12: with a table's inlier ratio (~0.8) the stopping rule asks for ~11 hypotheses,
     so one batch usually ends the loop; a larger batch only scores hypotheses nobody needs.
+    When it does not (a plane of a fifth of the points asks for ~850), the later batches are as
+    large as the rule still asks for, up to ``MAX_BATCH``, and are scored preemptively: all on a
+    subset of ``PRESCORE_POINTS`` points, the best ``PRESCORED`` of them on every point.
+    ``min_count``: planes with fewer inliers do not matter to the caller, so the stopping rule
+    need only be sure not to miss one of that size (far fewer draws among few points).
     """
     n = len(points)
     if n < max(min_points, 3):
         return None
-    draws = _draws(n, seed, batch)
+    if min_count > n:
+        return None
+    floor = min(min_count / n, MAX_FLOOR)
+    needed = math.log(1 - probability) / math.log(1 - floor**3) if floor > 0 else float(max_iterations)
     best_count, best = 0, None
-    iterations, needed = 0, float(max_iterations)
+    iterations = 0
+
+    def sizes() -> Iterator[int]:  # after the first batch: what the stopping rule still asks for
+        while True:
+            yield min(max(math.ceil(min(needed, max_iterations) - iterations), batch), MAX_BATCH)
+
+    draws = _draws(n, seed, batch, sizes())
     while iterations < min(needed, max_iterations):
-        tri = points[next(draws)]
-        normals, offsets = _planes(tri)
-        iterations += batch
+        index = next(draws)
+        normals, offsets = _planes(points[index])
+        iterations += len(index)
         if not len(normals):
             continue
-        distance = points @ normals.T
-        distance += offsets
-        counts = np.count_nonzero(np.abs(distance, out=distance) < threshold, axis=0)
+        if len(normals) > PRESCORED:  # a large batch: only its best on a subset are scored fully
+            step = max(1, n // PRESCORE_POINTS)
+            keep = np.argsort(-_counts(points[::step], normals, offsets, threshold), kind="stable")[
+                :PRESCORED
+            ]
+            normals, offsets = normals[keep], offsets[keep]
+        counts = _counts(points, normals, offsets, threshold)
         k = int(np.argmax(counts))
         if counts[k] > best_count:
             best_count, best = int(counts[k]), (normals[k], float(offsets[k]))
-            w = best_count / n
+            w = max(best_count / n, floor)
             needed = math.log(1 - probability) / math.log(1 - w**3) if w < 1 else 0.0
     if best is None:
         return None

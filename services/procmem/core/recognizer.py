@@ -52,7 +52,7 @@ class PerceptionModel:
         prior = np.asarray(arrays["actions_prior"], np.float64)
         model = cls(objects, actions, prior, version)
         n_obj, n_act = model.objects.coef_.shape[1], model.actions.n_features_in_
-        if n_obj != OBJECT_DIM or n_act != action_dim(len(model.objects.classes_)):
+        if n_obj != OBJECT_DIM or not action_dim(1) <= n_act <= action_dim(len(model.objects.classes_)):
             raise ValueError(f"weights of {n_obj}/{n_act} features do not fit feature version {version}")
         if prior.shape != (len(objects.classes_), len(actions.classes_)):
             raise ValueError(f"action prior of shape {prior.shape} does not fit the classes")
@@ -122,8 +122,13 @@ class FrameFeatures:
     action: np.ndarray | None
 
 
-def frame_features(model_objects: LinearOvR, tracker: ActionTracker, hyps: Hypotheses) -> FrameFeatures:
-    """Object descriptors and labels, the target, and the action feature (None without a hand)."""
+def frame_features(
+    model_objects: LinearOvR, tracker: ActionTracker, hyps: Hypotheses, known: int | None = None
+) -> FrameFeatures:
+    """Object descriptors and labels, the target, and the action feature (None without a hand).
+
+    ``known``: how many of the classes (the first) the action classifier was trained on; a class
+    taught later (``procmem teach``) is one it never saw acted on, and its one-hot stays zero."""
     hand = hyps.hand
     obj_desc = object_features(hyps.objects, hyps.width)
     scores = (
@@ -133,12 +138,13 @@ def frame_features(model_objects: LinearOvR, tracker: ActionTracker, hyps: Hypot
     )
     labels = [str(model_objects.classes_[k]) for k in np.argmax(scores, axis=1)] if len(obj_desc) else []
     target = tracker.choose_target(hyps)
-    onehot = np.zeros(len(model_objects.classes_))
+    onehot = np.zeros(len(model_objects.classes_) if known is None else known)
     k = None
     if target is not None:
         k = tracker.target_label(scores[target])
         labels[target] = str(model_objects.classes_[k])
-        onehot[k] = 1.0
+        if k < len(onehot):
+            onehot[k] = 1.0
     kin = tracker.features(hyps, target)
     action = np.concatenate([kin, onehot]) if hand is not None and kin is not None else None
     return FrameFeatures(obj_desc, scores, labels, target, k, action)
@@ -164,11 +170,12 @@ class Recognizer:
         self.model = model
         self._trackers: dict[str, ActionTracker] = {}
         self._object_index = {str(c): i for i, c in enumerate(model.objects.classes_)}
+        self._known = model.actions.n_features_in_ - EXTRA
         self._idle_bonus = IDLE_MARGIN * (model.actions.classes_ == IDLE)
 
     def observe(self, hyps: Hypotheses) -> Recognition:
         tracker = self._trackers.setdefault(hyps.frame_id, ActionTracker())
-        f = frame_features(self.model.objects, tracker, hyps)
+        f = frame_features(self.model.objects, tracker, hyps, self._known)
         scores = [
             float(f.object_scores[i][self._object_index[label]]) for i, label in enumerate(f.object_labels)
         ]

@@ -35,30 +35,42 @@ class SkinHistogram:
     """Bayes histogram classifier: skin where P(rgb|skin) >= ``ratio`` * P(rgb|not skin).
 
     Equal class-conditional weighting (ratio 1) targets balanced accuracy; bins never seen in
-    training are not skin.
+    training are not skin. ``within_rule``: only pixels the YCrCb box also calls skin are (the
+    histogram learned real skin and the box excludes the renderer's object colours, each where
+    the other is loose).
     """
 
-    def __init__(self, *, ratio: float = 1.0) -> None:
+    def __init__(self, *, ratio: float = 1.0, within_rule: bool = False) -> None:
         self.ratio = ratio
+        self.within_rule = within_rule
 
-    def fit(self, bgr: np.ndarray, is_skin: np.ndarray) -> SkinHistogram:
-        """``bgr`` (N, 3) uint8 pixels, ``is_skin`` (N,) bool."""
+    def fit(
+        self, bgr: np.ndarray, is_skin: np.ndarray, sample_weight: np.ndarray | None = None
+    ) -> SkinHistogram:
+        """``bgr`` (N, 3) uint8 pixels, ``is_skin`` (N,) bool; ``sample_weight`` (N,) weighs each
+        pixel in its class's histogram (equal by default)."""
         idx = lut_index(np.asarray(bgr, np.uint8).reshape(-1, 1, 3)).ravel()
         y = np.asarray(is_skin, bool)
-        skin = np.bincount(idx[y], minlength=BINS**3).astype(np.float64)
-        other = np.bincount(idx[~y], minlength=BINS**3).astype(np.float64)
-        p_skin = skin / max(skin.sum(), 1.0)
-        p_other = other / max(other.sum(), 1.0)
+        w = np.ones(len(y)) if sample_weight is None else np.asarray(sample_weight, np.float64)
+        skin = np.bincount(idx[y], weights=w[y], minlength=BINS**3)
+        other = np.bincount(idx[~y], weights=w[~y], minlength=BINS**3)
+        p_skin = skin / max(skin.sum(), 1e-12)
+        p_other = other / max(other.sum(), 1e-12)
         self.lut_ = (skin > 0) & (p_skin >= self.ratio * p_other)
         return self
 
     def predict(self, bgr: np.ndarray) -> np.ndarray:
         """Boolean skin decision per pixel, same leading shape as ``bgr``."""
-        return self.lut_[lut_index(bgr)]
+        found = self.lut_[lut_index(bgr)]
+        if self.within_rule:
+            shape = found.shape
+            found &= skin_rule(np.asarray(bgr, np.uint8).reshape(-1, 1, 3)).reshape(shape) > 0
+        return found
 
     def mask(self, bgr: np.ndarray) -> np.ndarray:
         """uint8 mask (255 = skin) of an HxWx3 image."""
-        return self.predict(bgr).astype(np.uint8) * 255
+        found = self.lut_[lut_index(bgr)].astype(np.uint8) * 255
+        return cv2.bitwise_and(found, skin_rule(bgr)) if self.within_rule else found
 
 
 def rule_predict(bgr: np.ndarray) -> np.ndarray:
@@ -87,8 +99,11 @@ def even_window(x: int, y: int, w: int, h: int, margin: int = 0) -> tuple[slice,
     return slice(y0 & ~1, y + h + margin), slice(x0 & ~1, x + w + margin)
 
 
-def largest_blob(mask: np.ndarray, *, min_area: int, near: tuple[slice, slice] | None = None) -> Blob | None:
-    """The largest 8-connected region of a uint8 mask after a 3x3 opening, if big enough.
+def skin_blobs(
+    mask: np.ndarray, *, min_area: int, near: tuple[slice, slice] | None = None, limit: int = 1
+) -> list[Blob]:
+    """The ``limit`` largest 8-connected regions of a uint8 mask after a 3x3 opening that have
+    ``min_area`` pixels, largest first (ties by label order).
 
     ``near``: a window (slices with explicit starts) known to hold every set pixel, so that
     finding them does not scan the whole mask.
@@ -96,18 +111,25 @@ def largest_blob(mask: np.ndarray, *, min_area: int, near: tuple[slice, slice] |
     rows, cols = near if near is not None else (slice(0, None), slice(0, None))
     x, y, w, h = cv2.boundingRect(mask[rows, cols])
     if w == 0:
-        return None
+        return []
     # open and label around the set pixels only; the one-pixel margin keeps the opening exact
     rows, cols = even_window(x + cols.start, y + rows.start, w, h, margin=1)
     opened = cv2.morphologyEx(mask[rows, cols], cv2.MORPH_OPEN, SQUARE3)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
-    if n <= 1:
-        return None
-    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    area = int(stats[k, cv2.CC_STAT_AREA])
-    if area < min_area:
-        return None
-    x, y, w, h = (int(v) for v in stats[k, :4])
-    full = np.zeros(mask.shape, bool)
-    full[rows, cols] = labels == k
-    return Blob(mask=full, box=[x + cols.start, y + rows.start, w, h], area=area)
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    blobs = []
+    for k in 1 + np.argsort(-areas, kind="stable")[:limit]:
+        area = int(stats[k, cv2.CC_STAT_AREA])
+        if area < min_area:
+            break
+        bx, by, bw, bh = (int(v) for v in stats[k, :4])
+        full = np.zeros(mask.shape, bool)
+        full[rows, cols] = labels == k
+        blobs.append(Blob(mask=full, box=[bx + cols.start, by + rows.start, bw, bh], area=area))
+    return blobs
+
+
+def largest_blob(mask: np.ndarray, *, min_area: int, near: tuple[slice, slice] | None = None) -> Blob | None:
+    """The largest 8-connected region of a uint8 mask after a 3x3 opening, if big enough."""
+    blobs = skin_blobs(mask, min_area=min_area, near=near)
+    return blobs[0] if blobs else None

@@ -19,7 +19,9 @@ MODELS = Path(__file__).resolve().parents[1] / "models"
 DEFAULT_MODEL = MODELS / "perception.npz"
 """The bundled recognition model (trained on recordings/random/*.mcap)."""
 DEFAULT_SKIN = MODELS / "skin.npz"
-"""The bundled skin histogram (trained on the UCI Skin Segmentation data)."""
+"""The bundled skin model: a colour histogram trained on UCI Skin Segmentation pixels, the hand
+pixels labelled in HRT1 task_1 (labels/hrt1-skin) and the renderer's arms (seeds 1-3), within
+the YCrCb box (docs/perception.md gives the command that makes it)."""
 
 
 def _arrays(path: str | Path) -> dict[str, np.ndarray]:
@@ -54,13 +56,22 @@ def load_skin(path: str | Path = DEFAULT_SKIN) -> SkinHistogram:
     lut = np.unpackbits(np.asarray(arrays["skin_lut"], np.uint8))[: BINS**3].astype(bool)
     if lut.size != BINS**3:
         raise ModelError(f"model file {path}: skin table has {lut.size} entries, expected {BINS**3}")
-    skin = SkinHistogram(ratio=float(arrays.get("ratio", 1.0)))
+    skin = SkinHistogram(
+        ratio=float(arrays.get("ratio", 1.0)), within_rule=bool(arrays.get("within_rule", False))
+    )
     skin.lut_ = lut
     return skin
 
 
 def save_skin(skin: SkinHistogram, path: str | Path) -> None:
-    _save(path, {"skin_lut": np.packbits(skin.lut_), "ratio": np.asarray(skin.ratio)})
+    _save(
+        path,
+        {
+            "skin_lut": np.packbits(skin.lut_),
+            "ratio": np.asarray(skin.ratio),
+            "within_rule": np.asarray(skin.within_rule),
+        },
+    )
 
 
 def _save(path: str | Path, arrays: dict[str, np.ndarray]) -> None:

@@ -31,13 +31,16 @@ class RecognitionService(Service):
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
-        parser.add_argument("--model", metavar="NPZ", help="perception model (default: the bundled one)")
+        parser.add_argument(
+            "--model", metavar="NPZ", help="perception model (default: $PROCMEM_MODEL, else the bundled one)"
+        )
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> RecognitionService:
+        from procmem import settings
         from procmem.persistence.models import DEFAULT_MODEL, load_model
 
-        return cls(load_model(args.model or DEFAULT_MODEL))
+        return cls(load_model(settings.model(args.model) or DEFAULT_MODEL))
 
     def handle(self, key: str, msg: messages.Hypotheses) -> list[Output]:
         return [(keys.OBSERVATION, observation(msg, self.recognizer.observe(core_hypotheses(msg))))]

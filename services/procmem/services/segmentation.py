@@ -3,7 +3,7 @@
 Examples::
 
     procmem run segmentation                      # default router, namespace 'default'
-    procmem run segmentation --skin histogram     # skin from the UCI-trained colour histogram
+    procmem run segmentation --skin histogram     # the bundled skin model: real cameras, any skin
     procmem run segmentation --namespace lab -e tcp/10.0.0.2:7447
 
 A frame with all-zero depth, no table plane or inconsistent sizes still gets a Hypotheses
@@ -27,32 +27,36 @@ class SegmentationService(Service):
     outputs = (keys.HYPOTHESES,)
 
     def __init__(self, params: SegmentParams | None = None, skin: SkinHistogram | None = None) -> None:
+        """``skin``: a skin model (the bundled one is ``--skin histogram``); None: the YCrCb box."""
         self.params, self.skin = params or SegmentParams(), skin
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
         parser.add_argument(
             "--skin",
-            choices=("rule", "histogram"),
-            default="rule",
-            help="skin detector: the YCrCb rule (default) or the bundled UCI colour histogram",
-        )
-        parser.add_argument(
-            "--skin-model", metavar="NPZ", help="skin histogram file (implies --skin histogram)"
+            metavar="rule|histogram|NPZ",
+            help="skin detector: the YCrCb rule, the bundled skin model (real cameras, any skin) "
+            "or a skin model file (default: $PROCMEM_SKIN, else rule)",
         )
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> SegmentationService:
-        from procmem.persistence.models import DEFAULT_SKIN, load_skin
+        from procmem import settings
 
-        skin = None
-        if args.skin_model or args.skin == "histogram":
-            skin = load_skin(args.skin_model or DEFAULT_SKIN)
-        return cls(skin=skin)
+        return cls(skin=skin_detector(settings.skin(args.skin)))
 
     def handle(self, key: str, msg: messages.Frame) -> list[Output]:
         hyps, _ = segment_frame(msg, self.params, self.skin)
         return [(keys.HYPOTHESES, hyps)]
+
+
+def skin_detector(choice: str) -> SkinHistogram | None:
+    """``rule`` (None: the YCrCb box), ``histogram`` (the bundled skin model) or a model file."""
+    from procmem.persistence.models import DEFAULT_SKIN, load_skin
+
+    if choice == "rule":
+        return None
+    return load_skin(DEFAULT_SKIN if choice == "histogram" else choice)
 
 
 SERVICE = SegmentationService

@@ -103,6 +103,13 @@ class VotingService(Service):
         self.last_seq = -1
         return out
 
+    def finish(self) -> list[Output]:
+        """The end of the input (a recording played to its last frame): the open execution is
+        closed and published and every held mark forwarded, as the next stream's first mark would."""
+        out = self._release(lambda c: True) + self._publish(self.voter.flush())
+        self.emitted += len(out)
+        return out
+
     def _release(self, ready: Callable[[messages.DemoControl], bool]) -> list[Output]:
         """Forward held marks from the head while ``ready``, each after closing the open execution."""
         out: list[Output] = []
