@@ -118,7 +118,7 @@ FILE_ARGS: list[tuple[tuple[str, ...], tuple[str, ...]]] = [
     (("executions", CUE, "--model", "{F}"), KINDS),
     (("executions", CUE, "--skin", "{F}"), KINDS),
     (("executions", CUE, "--contact-sheet", "{F}"), OUTPUTS),
-    (("eval", "executions", "--recordings", CUE, "--model", "{F}"), KINDS),
+    (("eval", "executions", "--recordings", CUE, "--source", "perception", "--model", "{F}"), KINDS),
     (("eval", "skin", "--data", "{F}"), KINDS),
     (("eval", "memory", "--dataset", "cad120", "--data", "{F}"), KINDS),
     (("eval", "memory", "--dataset", "captaincook4d", "--data", "{F}"), KINDS),

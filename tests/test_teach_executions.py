@@ -6,13 +6,13 @@ import json
 import subprocess
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 
 from procmem.core.tasks import TASKS
 from procmem.persistence.models import DEFAULT_MODEL, load_model
 from tests.conftest import ROOT, procmem_cmd
+from tests.images import imread
 
 pytestmark = pytest.mark.slow
 DEMO = ROOT / "recordings/train/sort-toys-2.mcap"
@@ -30,7 +30,7 @@ def test_executions_prints_the_voted_executions_and_draws_a_contact_sheet(tmp_pa
     *rows, sequence = done.stdout.strip().splitlines()
     assert sequence == " ".join(f"{o}:{a}" for o, a in TASKS["sort-toys"])
     assert len(rows) == 3 and rows[0].startswith("toy:grasp") and "frames " in rows[0]
-    image = cv2.imread(str(sheet))
+    image = imread(sheet)
     assert image is not None and image.shape[1] == 4 * 400  # four cells of 400 pixels per row
     done = procmem("executions", str(DEMO), "--json")
     assert done.returncode == 0, done.stderr

@@ -16,6 +16,7 @@ from procmem.persistence.models import DEFAULT_SKIN, load_skin
 from tests.conftest import FIXTURES, ROOT
 from tests.core.scenes import QVGA, SKIN_BGR, plane_depth, table_scene, tilted_normal
 from tests.core.test_table import HRT1_CAMERA, hrt1
+from tests.images import imread
 
 HIT = 0.5
 """Share of the smaller box that a hand box must share with the labelled one."""
@@ -100,7 +101,7 @@ def test_no_hand_in_the_real_hand_free_frames() -> None:
         ),
     ]  # fmt: skip
     for colour, depth_path, scale, intr in frames:
-        bgr = cv2.imread(str(colour))
-        depth = cv2.imread(str(depth_path), cv2.IMREAD_UNCHANGED).astype(np.float32) / scale
+        bgr = imread(colour)
+        depth = imread(depth_path, cv2.IMREAD_UNCHANGED).astype(np.float32) / scale
         seg = segment(bgr, depth, intr, skin=load_skin(DEFAULT_SKIN))
         assert seg.status == "ok" and seg.hand is None, colour.name

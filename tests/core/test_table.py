@@ -11,6 +11,7 @@ from procmem.core.plane import Intrinsics, heights, sample_grid
 from procmem.core.table import covers, extent, find_table, inside
 from tests.conftest import FIXTURES
 from tests.core.scenes import QVGA
+from tests.images import imread
 
 HRT1 = FIXTURES / "hrt1"
 HRT1_CAMERA = Intrinsics(574.0527954, 574.0527954, 319.5, 239.5)
@@ -78,8 +79,8 @@ def test_a_wall_behind_the_table_is_not_the_table() -> None:
 
 def hrt1(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(bgr, hole-filled depth in metres, gravity) of an HRT1 fixture frame."""
-    bgr = cv2.imread(str(HRT1 / "rgb" / f"{name}.jpg"))
-    raw = cv2.imread(str(HRT1 / "depth" / f"{name}.png"), cv2.IMREAD_UNCHANGED)
+    bgr = imread(HRT1 / "rgb" / f"{name}.jpg")
+    raw = imread(HRT1 / "depth" / f"{name}.png", cv2.IMREAD_UNCHANGED)
     depth = fill_holes(raw.astype(np.float32) / 1000, cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
     pose = np.load(HRT1 / "pose" / f"{name}.npz")["RT_camera"]
     return bgr, depth, -pose[2, :3]
@@ -97,8 +98,8 @@ def test_the_hrt1_table_not_the_window_wall_behind_it() -> None:
 
 
 def test_the_tum_desk_not_the_floor() -> None:
-    bgr = cv2.imread(str(TUM / "rgb" / "1311868164.363181.png"))
-    raw = cv2.imread(str(TUM / "depth" / "1311868164.373557.png"), cv2.IMREAD_UNCHANGED)
+    bgr = imread(TUM / "rgb" / "1311868164.363181.png")
+    raw = imread(TUM / "depth" / "1311868164.373557.png", cv2.IMREAD_UNCHANGED)
     depth = fill_holes(raw.astype(np.float32) / 5000, cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
     table, planes, _, _ = table_of(depth, Intrinsics(520.9, 521.0, 325.1, 249.7))
     assert table is not None and len(planes) >= 2

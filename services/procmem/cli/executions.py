@@ -111,10 +111,12 @@ def frame_seqs(path: Path) -> list[int]:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from procmem.cli._paths import output_file
     from procmem.wire import codec
 
     keep = None
     if args.contact_sheet is not None:
+        output_file(args.contact_sheet, "--contact-sheet")
         seqs = frame_seqs(args.recording)
         keep = {seqs[round(i)] for i in np.linspace(0, len(seqs) - 1, min(SHEET_FRAMES, len(seqs)))}
     executions, seen = run_recording(args.recording, perception_services(args.model, args.skin), keep)

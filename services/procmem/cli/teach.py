@@ -80,12 +80,14 @@ def segmented(path: Path, skin: str) -> list[Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from procmem.cli._paths import output_file
     from procmem.errors import ConfigError
     from procmem.persistence.models import DEFAULT_MODEL, load_model, save_model
     from procmem.workflows.teaching import acted_on, boxed, rendered_objects, teach
 
     if not args.acted_on and not args.box:
         raise ConfigError("teach", None, "give --acted-on NAME and/or --box SEQ:x,y,w,h=NAME")
+    output_file(args.out, "-o")
     model = load_model(args.model or DEFAULT_MODEL)
     frames = segmented(args.recording, args.skin)
     named: dict[str, list[tuple[int, int]]] = {}
