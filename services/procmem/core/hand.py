@@ -258,6 +258,12 @@ def structures(body: Body, ring: np.ndarray | None) -> np.ndarray:
     if not outside.any() and not crossing.any():
         return np.zeros(body.surface.shape, bool)
     opened = cv2.morphologyEx(body.surface.view(np.uint8), cv2.MORPH_OPEN, SQUARE3)
+    # what the opening removes has label 0 and drops nothing: on the renders it is all there is
+    # (a few noisy pixels at the far table edge), and the labelling is skipped
+    outside &= opened.view(bool)
+    crossing &= opened.view(bool)
+    if not outside.any() and not crossing.any():
+        return np.zeros(body.surface.shape, bool)
     n, labels = cv2.connectedComponents(opened, connectivity=4)
     drop = np.zeros(n, bool)
     reaching = np.unique(labels[outside])

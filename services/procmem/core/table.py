@@ -93,12 +93,11 @@ def find_table(
     while len(found) < params.max_planes and len(left) >= min_count:
         if best is not None and len(left) < params.nearer_share * best.support * n:
             break
-        plane = fit_plane(
-            points[left], threshold=threshold, min_inlier_fraction=0.0, min_count=min_count, seed=seed
-        )
+        rest = points[left] if len(left) < n else points
+        plane = fit_plane(rest, threshold=threshold, min_inlier_fraction=0.0, min_count=min_count, seed=seed)
         if plane is None:
             break
-        inliers = np.abs(points[left] @ plane.normal + plane.d) < threshold
+        inliers = np.abs(rest @ plane.normal + plane.d) < threshold
         mark = np.zeros(n, bool)
         mark[left[inliers]] = True
         region = _region(mark, valid)
@@ -150,12 +149,14 @@ def _disc(radius: int) -> np.ndarray:
 
 def in_plane_axes(normal: np.ndarray) -> np.ndarray:
     """(2, 3) orthonormal directions in the plane: the camera's x direction projected onto it,
-    and the normal's cross product with that."""
-    e1 = np.array([1.0, 0.0, 0.0]) - normal[0] * normal
-    if np.linalg.norm(e1) < 1e-6:  # a plane facing sideways
-        e1 = np.array([0.0, 0.0, 1.0]) - normal[2] * normal
-    e1 /= np.linalg.norm(e1)
-    return np.stack([e1, np.cross(normal, e1)])
+    and the normal's cross product with that (written out: ``np.cross`` costs 60 us a call)."""
+    nx, ny, nz = (float(v) for v in normal)
+    ex, ey, ez = 1.0 - nx * nx, -nx * ny, -nx * nz
+    if math.hypot(ex, ey, ez) < 1e-6:  # a plane facing sideways
+        ex, ey, ez = -nz * nx, -nz * ny, 1.0 - nz * nz
+    norm = math.hypot(ex, ey, ez)
+    ex, ey, ez = ex / norm, ey / norm, ez / norm
+    return np.array([[ex, ey, ez], [ny * ez - nz * ey, nz * ex - nx * ez, nx * ey - ny * ex]])
 
 
 def extent(table: Candidate, points: np.ndarray, valid: np.ndarray) -> Extent:
@@ -187,8 +188,10 @@ def inside(ext: Extent, depth: np.ndarray, intr: Intrinsics, window: tuple[slice
     maps = []
     for axis, low in zip(ext.axes.astype(np.float32), ext.origin, strict=True):
         a, b, c = axis / np.float32(EXTENT_CELL)
-        scale = (a * xn[:1, cols] + c) + b * yn[rows, :1]
-        maps.append(z * scale - np.float32(low / EXTENT_CELL))
+        coordinate = (a * xn[:1, cols] + c) + b * yn[rows, :1]
+        coordinate *= z
+        coordinate -= np.float32(low / EXTENT_CELL)
+        maps.append(coordinate)
     over = cv2.remap(
         ext.raster, maps[0], maps[1], cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0
     )
