@@ -48,7 +48,7 @@ COMMANDS = leaves()
 
 CUE = "recordings/cue/sort-toys-cue1.mcap"
 HRT1 = (
-    "tests/fixtures/hrt1",
+    "tests/fixtures/hrt1/task_1_4s",
     "--color",
     "rgb/*.jpg",
     "--depth",

@@ -149,8 +149,9 @@ def test_bad_pairs_input_and_unwritable_output(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pcl"]
 
 
-HRT1 = FIXTURES / "hrt1"
+HRT1 = FIXTURES / "hrt1" / "task_1_4s"
 HRT1_CAMERA = ("--fx", "574.0527954", "--fy", "574.0527954", "--cx", "319.5", "--cy", "239.5")
+HRT1_FRAMES = len(list((HRT1 / "rgb").glob("*.jpg")))
 HRT1_FLAGS = ("--color", "rgb/*.jpg", "--depth", "depth/*.png", "--depth-scale", "1000", *HRT1_CAMERA)
 
 
@@ -172,12 +173,12 @@ def test_hrt1_frames_import_as_a_demonstration_with_gravity_from_the_poses(tmp_p
     assert r.returncode == 0, r.stderr
     got = frames(out)
     start, *shown, end = got
-    assert (start.command, start.task, start.frame_seq) == ("start", "sort-toys", -1)
-    assert (end.command, end.task, end.frame_seq) == ("end", "sort-toys", 3)
-    assert [f.seq for f in shown] == [0, 1, 2, 3]
-    assert [f.stamp_ns - shown[0].stamp_ns for f in shown] == [0, 100_000_000, 200_000_000, 300_000_000]
-    assert start.stamp_ns < shown[0].stamp_ns and end.stamp_ns > shown[-1].stamp_ns
     names = sorted(p.stem for p in (HRT1 / "rgb").glob("*.jpg"))
+    assert (start.command, start.task, start.frame_seq) == ("start", "sort-toys", -1)
+    assert (end.command, end.task, end.frame_seq) == ("end", "sort-toys", len(names) - 1)
+    assert [f.seq for f in shown] == list(range(len(names)))
+    assert [f.stamp_ns - shown[0].stamp_ns for f in shown] == [i * 100_000_000 for i in range(len(names))]
+    assert start.stamp_ns < shown[0].stamp_ns and end.stamp_ns > shown[-1].stamp_ns
     for f, name in zip(shown, names, strict=True):
         colour, depth = frame_arrays(f)
         assert np.array_equal(colour, imread(HRT1 / "rgb" / f"{name}.jpg"))
@@ -194,8 +195,8 @@ def test_without_a_task_the_recording_is_a_cue(tmp_path: Path) -> None:
     r = run("frames", str(HRT1), *HRT1_FLAGS, "--fps", "30", "-o", str(out))
     assert r.returncode == 0, r.stderr
     reset, *shown = frames(out)
-    assert (reset.command, reset.task, reset.frame_seq) == ("reset", "hrt1", -1)
-    assert len(shown) == 4 and all(f.gravity is None for f in shown)
+    assert (reset.command, reset.task, reset.frame_seq) == ("reset", HRT1.name, -1)  # the folder's name
+    assert len(shown) == HRT1_FRAMES and all(f.gravity is None for f in shown)
     assert shown[1].stamp_ns - shown[0].stamp_ns == round(1e9 / 30)
 
 
@@ -266,11 +267,11 @@ def hrt1_copy(tmp_path: Path, how: str) -> Path:
     ("how", "extra", "says"),
     [
         ("ok", ("--color", "colour/*.jpg"), "matches no file"),
-        ("count", (), "match 4 colour but 3 depth files"),
+        ("count", (), f"match {HRT1_FRAMES} colour but {HRT1_FRAMES - 1} depth files"),
         ("unreadable", (), "cannot be read as an image"),
         ("size", (), "colour 640x480 but depth 320x240"),
         ("8-bit depth", (), "must be 16-bit"),
-        ("ok", ("--pose", "pose/0000[01]*.npz"), "matches 2 files for 4 frames"),
+        ("ok", ("--pose", "pose/0000[01]*.npz"), f"matches 2 files for {HRT1_FRAMES} frames"),
         ("pose", ("--pose", "pose/*.npz"), "cannot be read as a camera-to-world transform"),
         ("ok", ("--depth-scale", "0"), "must be positive"),
         ("ok", ("--fx", "-1"), "must be positive"),

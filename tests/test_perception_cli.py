@@ -91,8 +91,8 @@ def test_eval_skin_on_the_uci_subset_and_labelled_hrt1_pixels(tmp_path: Path) ->
     masks.mkdir()
     shutil.copy(ROOT / "labels/hrt1-skin/task_1/000012.png", masks)  # the fixture frame's labels
     done = procmem(
-        "eval", "skin", "--data", str(FIXTURES / "uci-skin-subset.txt"), "--images", str(FIXTURES / "hrt1/rgb"),
-        "--masks", str(masks), "--held-out-images", str(FIXTURES / "hrt1/rgb"), "--held-out-masks", str(masks),
+        "eval", "skin", "--data", str(FIXTURES / "uci-skin-subset.txt"), "--images", str(FIXTURES / "hrt1/task_1_4s/rgb"),
+        "--masks", str(masks), "--held-out-images", str(FIXTURES / "hrt1/task_1_4s/rgb"), "--held-out-masks", str(masks),
         "--within-rule", "--json", "--write-model", str(out),
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
@@ -108,7 +108,7 @@ def test_eval_skin_on_the_uci_subset_and_labelled_hrt1_pixels(tmp_path: Path) ->
 
     model = load_skin(out)
     assert model.lut_.sum() > 0 and model.within_rule
-    done = procmem("eval", "skin", "--images", str(FIXTURES / "hrt1/rgb"))
+    done = procmem("eval", "skin", "--images", str(FIXTURES / "hrt1/task_1_4s/rgb"))
     assert done.returncode == 2 and "together" in done.stderr and done.stderr.count("\n") == 1
 
 

@@ -48,6 +48,8 @@ IDENTITY_ENV = "PROCMEM_IDENTITY"
 ZENOH_CONFIG_ENV = "PROCMEM_ZENOH_CONFIG"
 MODEL_ENV = "PROCMEM_MODEL"
 SKIN_ENV = "PROCMEM_SKIN"
+SKIN_NAMES = ("rule", "histogram")
+"""The skin detectors named rather than given as a file (``--skin``, ``$PROCMEM_SKIN``)."""
 MODES = ("client", "peer", "router")
 QOS_MODES: tuple[QosMode, ...] = ("live", "deterministic")
 _NAMESPACE = re.compile(r"^[A-Za-z0-9_\-]+$")
@@ -195,8 +197,12 @@ def launch_environment(
     base: Mapping[str, str], *, secure: str | None = None, zenoh_config: str | None = None
 ) -> dict[str, str]:
     """The environment ``procmem up`` gives compose.yaml and its processes for a secured bus or a
-    Zenoh config file (absolute paths: the services run in the compose file's folder)."""
+    Zenoh config file, and the model files of ``base`` (absolute paths: the services run in the
+    compose file's folder)."""
     env = dict(base)
+    for name in (MODEL_ENV, SKIN_ENV):
+        if env.get(name) and env[name] not in SKIN_NAMES:
+            env[name] = os.path.abspath(env[name])
     if secure:
         env[SECURE_ENV], env[PROTOCOL_ENV] = os.path.abspath(secure), "tls"
     if zenoh_config:

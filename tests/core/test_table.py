@@ -13,7 +13,7 @@ from tests.conftest import FIXTURES
 from tests.core.scenes import QVGA
 from tests.images import imread
 
-HRT1 = FIXTURES / "hrt1"
+HRT1 = FIXTURES / "hrt1" / "task_1_4s"
 HRT1_CAMERA = Intrinsics(574.0527954, 574.0527954, 319.5, 239.5)
 TUM = FIXTURES / "tum"
 PITCH = np.radians(35.0)

@@ -62,8 +62,9 @@ def perception_services(model: str | None, skin: str = "rule") -> list[Any]:
 
 def run_recording(
     path: Path, services: list[Any], keep: set[int] | None = None
-) -> tuple[list[Any], dict[int, Any]]:
-    """(Execution messages, {seq: (frame, hypotheses, observation)} for the seqs in ``keep``)."""
+) -> tuple[list[Any], dict[int, Any], int]:
+    """(Execution messages, {seq: (frame, hypotheses, observation)} for the seqs in ``keep``,
+    the first frame's stamp)."""
     from procmem.errors import RecordingError
     from procmem.recording.reader import open_recording
     from procmem.services.pipeline import InProcessPipeline, Published
@@ -72,7 +73,7 @@ def run_recording(
     pipeline = InProcessPipeline(services)
     out: list[Any] = []
     seen: dict[int, Any] = {}
-    frames = 0
+    frames, start_ns = 0, 0
     wanted = {keys.FRAME.suffix, keys.DEMO_CONTROL.suffix}
     with open_recording(path) as rec:
         for m in rec.messages():
@@ -83,6 +84,7 @@ def run_recording(
             published = pipeline.feed(suffix, msg)
             out += published
             if isinstance(msg, messages.Frame):
+                start_ns = start_ns if frames else msg.stamp_ns
                 frames += 1
                 if keep is not None and msg.seq in keep:
                     hyps = next(p.msg for p in published if p.key == keys.HYPOTHESES.suffix)
@@ -93,7 +95,7 @@ def run_recording(
     if not frames:
         raise RecordingError(f"{path}: no frames on procmem/*/frame")
     executions = [p.msg for p in out if p.key == keys.EXECUTION.suffix]
-    return executions, seen
+    return executions, seen, start_ns
 
 
 def frame_seqs(path: Path) -> list[int]:
@@ -119,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
         output_file(args.contact_sheet, "--contact-sheet")
         seqs = frame_seqs(args.recording)
         keep = {seqs[round(i)] for i in np.linspace(0, len(seqs) - 1, min(SHEET_FRAMES, len(seqs)))}
-    executions, seen = run_recording(args.recording, perception_services(args.model, args.skin), keep)
+    executions, seen, t0 = run_recording(args.recording, perception_services(args.model, args.skin), keep)
     if args.contact_sheet is not None:
         write_sheet(args.contact_sheet, seen, executions)
     if args.json:
@@ -130,7 +132,6 @@ def run(args: argparse.Namespace) -> int:
             )
         )
         return 0
-    t0 = min((e.first_stamp_ns for e in executions), default=0)
     for e in executions:
         print(
             f"{e.object}:{e.action:<10} frames {e.first_seq}-{e.last_seq}  "

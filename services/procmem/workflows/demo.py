@@ -147,7 +147,7 @@ def run_demo(opts: DemoOptions, progress: Callable[[str], None]) -> DemoResult:
 
         for line in write_deployment(opts.secure):
             progress(f"certs: {line}")
-        env = settings.launch_environment(env, secure=secure)
+    env = settings.launch_environment(env, secure=secure)
     protocol = "tls" if secure else "tcp"
     progress(f"starting the router and the five services from {compose} (logs: {opts.out / 'services.log'})")
     with (
