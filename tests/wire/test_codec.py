@@ -119,3 +119,67 @@ def test_literal_fields_are_checked() -> None:
     body["command"] = "pause"
     with pytest.raises(SchemaError, match="pause"):
         codec.decode(msgpack.packb(body))
+
+
+# Issue 13, failures 2 and 5: values out of the schemas' bounds used to decode and kill a service
+# (depth_scale 0, a negative size, a 7-byte patch) or join the memory's cue (unknown action, NaN).
+OUT_OF_BOUNDS = [
+    (messages.Frame, ("depth_scale",), 0.0, "out_of_range"),
+    (messages.Frame, ("depth_scale",), -1000.0, "out_of_range"),
+    (messages.Frame, ("width",), -2, "out_of_range"),
+    (messages.Frame, ("height",), 0, "out_of_range"),
+    (messages.Frame, ("fx",), float("nan"), "out_of_range"),
+    (messages.Frame, ("cx",), float("inf"), "out_of_range"),
+    (messages.Frame, ("gravity",), [0.0, 1.0], "out_of_range"),
+    (messages.Frame, ("gravity",), [0.0, 2.0, 0.0], "invariant"),
+    (messages.Frame, ("color",), b"\x01\x02\x03", "invariant"),
+    (messages.Frame, ("depth",), b"", "invariant"),
+    (messages.Hypotheses, ("objects", 0, "patch"), b"\x00" * 7, "out_of_range"),
+    (messages.Hypotheses, ("hand", "patch"), b"\x00" * 1025, "out_of_range"),
+    (messages.Hypotheses, ("objects", 1, "box"), [1, 2, -3, 4], "out_of_range"),
+    (messages.Hypotheses, ("objects", 1, "angle"), 90.0, "out_of_range"),
+    (messages.Hypotheses, ("plane",), [0.0, 1.0], "out_of_range"),
+    (messages.Hypotheses, ("inlier_fraction",), float("nan"), "out_of_range"),
+    (messages.Observation, ("target",), 1, "invariant"),
+    (messages.Observation, ("action",), "juggle", "unknown_value"),
+    (messages.Observation, ("objects", 0, "score"), float("-inf"), "out_of_range"),
+    (messages.Execution, ("action",), "juggle", "unknown_value"),
+    (messages.Execution, ("vote_share",), float("nan"), "out_of_range"),
+    (messages.Execution, ("vote_share",), 1.5, "out_of_range"),
+    (messages.Execution, ("first_seq",), 10, "invariant"),
+    (messages.Execution, ("frames",), 0, "out_of_range"),
+    (messages.TaskRecognition, ("cue", 0), ["bottle"], "out_of_range"),
+    (messages.Ack, ("frame_seq",), -2, "out_of_range"),
+]
+
+
+@pytest.mark.parametrize(
+    ("cls", "path", "value", "kind"),
+    OUT_OF_BOUNDS,
+    ids=[f"{c.SCHEMA}.{'.'.join(map(str, p))}={v!r}" for c, p, v, _ in OUT_OF_BOUNDS],
+)
+def test_values_outside_the_schema_are_rejected(cls: type, path: tuple, value: object, kind: str) -> None:
+    body = _body(EXAMPLES[cls])
+    node = body
+    for step in path[:-1]:
+        node = node[step]
+    node[path[-1]] = value
+    with pytest.raises(SchemaError) as err:
+        codec.decode(msgpack.packb(body, use_bin_type=True))
+    assert err.value.kind == kind, err.value
+    assert str(path[-1]) in str(err.value) or kind == "invariant"
+
+
+def test_the_schema_files_say_the_bounds_json_schema_can() -> None:
+    import json
+
+    from tests.conftest import ROOT
+
+    hyps = json.loads((ROOT / "schemas" / "Hypotheses.json").read_text())
+    patch = hyps["$defs"]["Hypothesis"]["properties"]["patch"]
+    assert patch["x-size"] == 1024 and patch["minLength"] == patch["maxLength"] == 1368  # base64 of 1024
+    execution = json.loads((ROOT / "schemas" / "Execution.json").read_text())
+    assert execution["properties"]["action"]["enum"] == list(messages.ACTIONS)
+    frame = json.loads((ROOT / "schemas" / "Frame.json").read_text())
+    assert "len(color) == width * height * 3" in frame["x-invariants"]
+    assert frame["properties"]["gravity"]["anyOf"][0]["minItems"] == 3

@@ -4,14 +4,23 @@
 ``decode(payload, encoding)`` rejects anything that is not msgpack, misses a field, has a field of
 the wrong type or carries an unknown schema name or major version, with a ``SchemaError`` whose
 ``kind`` lets a service count each kind of rejection separately. Nothing is filled in by default.
+
+It also enforces what the JSON Schemas say about values, from the same field metadata they are
+generated from: numeric bounds (``minimum``, ``maximum``, ``exclusiveMinimum``,
+``exclusiveMaximum``), list lengths (``minItems``, ``maxItems``, per-item bounds under ``items``),
+known values (``enum``) and byte lengths (``x-size``); every float must be finite. Then each
+message's ``INVARIANTS`` (relations between fields a JSON Schema cannot state, such as a frame's
+byte counts against its size) must hold. A value out of bounds is kind ``out_of_range``, a broken
+invariant ``invariant``: the middle of the pipeline only ever sees messages that make sense.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any, Literal
 
 import msgpack
@@ -23,6 +32,7 @@ ENCODING_PREFIX = "application/msgpack;schema="
 _SCHEMA_KEY = "schema"
 
 Check = Callable[[Any, str], Any]
+Constraints = Mapping[str, Any]
 
 UPGRADES: dict[tuple[str, int], Callable[[dict[str, Any]], dict[str, Any]]] = {
     ("Frame", 1): lambda body: {**body, "gravity": None},
@@ -114,8 +124,9 @@ def _checker(cls: type[Any]) -> Check:
 
 def _build_checker(cls: type[Any]) -> Check:
     hints = typing.get_type_hints(cls)
-    fields = [(f.name, _check_for(hints[f.name])) for f in dataclasses.fields(cls)]
+    fields = [(f.name, _check_for(hints[f.name], f.metadata)) for f in dataclasses.fields(cls)]
     names = {name for name, _ in fields}
+    invariants: tuple[messages.Invariant, ...] = getattr(cls, "INVARIANTS", ())
 
     def check(body: Any, where: str) -> Any:
         if not isinstance(body, dict):
@@ -123,26 +134,35 @@ def _build_checker(cls: type[Any]) -> Check:
         missing = [name for name in names if name not in body]
         if missing:
             raise SchemaError(where, f"missing field(s) {', '.join(sorted(missing))}", "missing_field")
-        return cls(**{name: chk(body[name], f"{where}.{name}") for name, chk in fields})
+        msg = cls(**{name: chk(body[name], f"{where}.{name}") for name, chk in fields})
+        for rule, holds in invariants:
+            if not holds(msg):
+                raise SchemaError(where, f"breaks its invariant: {rule}", "invariant")
+        return msg
 
     return check
 
 
-def _check_for(tp: Any) -> Check:
+def _check_for(tp: Any, constraints: Constraints) -> Check:
+    """The check of one value of type ``tp`` with its schema ``constraints`` (field metadata)."""
     origin = typing.get_origin(tp)
     if dataclasses.is_dataclass(tp):
         return _checker(tp)  # type: ignore[arg-type]
     if origin in (types.UnionType, typing.Union):
         args = typing.get_args(tp)
-        inner = _check_for(next(a for a in args if a is not type(None)))
+        inner = _check_for(next(a for a in args if a is not type(None)), constraints)
         return lambda v, where: None if v is None else inner(v, where)
     if origin is list:
         (item_tp,) = typing.get_args(tp)
-        item = _check_for(item_tp)
+        item = _check_for(item_tp, constraints.get("items", {}))
+        lo, hi = constraints.get("minItems", 0), constraints.get("maxItems")
 
         def check_list(v: Any, where: str) -> list[Any]:
             if not isinstance(v, list):
                 raise SchemaError(where, f"expected a list, got {type(v).__name__}", "wrong_type")
+            if len(v) < lo or hi is not None and len(v) > hi:
+                want = f"{lo}" if lo == hi else f"{lo} to {hi if hi is not None else 'any'}"
+                raise SchemaError(where, f"has {len(v)} items, expected {want}", "out_of_range")
             return [item(x, f"{where}[{i}]") for i, x in enumerate(v)]
 
         return check_list
@@ -155,7 +175,37 @@ def _check_for(tp: Any) -> Check:
             return v
 
         return check_literal
-    return _scalar(tp)
+    return _bounded(_scalar(tp), constraints)
+
+
+_BOUNDS: dict[str, tuple[Callable[[Any, Any], bool], str]] = {
+    "minimum": (lambda v, b: v >= b, ">="),
+    "maximum": (lambda v, b: v <= b, "<="),
+    "exclusiveMinimum": (lambda v, b: v > b, ">"),
+    "exclusiveMaximum": (lambda v, b: v < b, "<"),
+}
+
+
+def _bounded(check: Check, constraints: Constraints) -> Check:
+    """``check`` followed by the numeric bounds, known values and byte length in ``constraints``."""
+    bounds = [(name, bound, *_BOUNDS[name]) for name, bound in constraints.items() if name in _BOUNDS]
+    known = constraints.get("enum")
+    size = constraints.get("x-size")
+    if not bounds and known is None and size is None:
+        return check
+
+    def check_bounded(v: Any, where: str) -> Any:
+        value = check(v, where)
+        for _name, bound, holds, op in bounds:
+            if not holds(value, bound):
+                raise SchemaError(where, f"{value!r} is not {op} {bound}", "out_of_range")
+        if known is not None and value not in known:
+            raise SchemaError(where, f"{value!r} is not one of {list(known)}", "unknown_value")
+        if size is not None and len(value) != size:
+            raise SchemaError(where, f"has {len(value)} bytes, expected {size}", "out_of_range")
+        return value
+
+    return check_bounded
 
 
 def _scalar(tp: type[Any]) -> Check:
@@ -164,6 +214,10 @@ def _scalar(tp: type[Any]) -> Check:
     def check(v: Any, where: str) -> Any:
         if isinstance(v, bool) and tp is not bool or not isinstance(v, accepted):
             raise SchemaError(where, f"expected {tp.__name__}, got {type(v).__name__}", "wrong_type")
-        return float(v) if tp is float else v  # type: ignore[arg-type]
+        if tp is float:
+            if not math.isfinite(v):
+                raise SchemaError(where, f"{v!r} is not a finite number", "out_of_range")
+            return float(v)
+        return v
 
     return check

@@ -9,6 +9,8 @@ Instants are integer epoch nanoseconds (``*_ns``); lengths are metres; boxes are
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
@@ -23,9 +25,32 @@ RecallMode = Literal["seed", "ordered", "prefix"]
 """``procmem.core.emart.Mode`` on the wire (a test checks they agree)."""
 
 
-def doc(text: str, **constraints: Any) -> Any:
-    """A required dataclass field with its schema description and JSON Schema constraints."""
-    return field(metadata={"doc": text, **constraints})
+Invariant = tuple[str, Callable[[Any], bool]]
+"""A rule between fields that a JSON Schema cannot state: its text, and a check the codec runs."""
+
+SIZE = 4096
+"""Largest image side accepted, pixels: far above any RGB-D camera, small enough to bound memory."""
+PATCH_BYTES = 32 * 32
+"""A hypothesis' grey patch: 32x32 uint8."""
+
+
+def doc(text: str, size: int | None = None, **constraints: Any) -> Any:
+    """A required dataclass field with its schema description and JSON Schema constraints.
+
+    ``size`` is the exact length of a bytes field (``x-size``; the schema gives its base64 length).
+    The codec enforces every constraint when decoding (``procmem.wire.codec``).
+    """
+    extra = {} if size is None else {"x-size": size}
+    return field(metadata={"doc": text, **constraints, **extra})
+
+
+def _unit(v: list[float] | None) -> bool:
+    return v is None or abs(math.hypot(*v) - 1.0) <= 0.01
+
+
+NON_NEGATIVE = {"minimum": 0}
+PAIR = {"minItems": 2, "maxItems": 2}
+"""An execution on the wire: [object, action]."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -39,8 +64,8 @@ class Frame:
     seq: int = doc("frame sequence number, strictly increasing per stream", minimum=0)
     stamp_ns: int = doc("capture time, epoch nanoseconds", minimum=0)
     frame_id: str = doc("camera frame name")
-    width: int = doc("image width in pixels", minimum=1)
-    height: int = doc("image height in pixels", minimum=1)
+    width: int = doc("image width in pixels", minimum=1, maximum=SIZE)
+    height: int = doc("image height in pixels", minimum=1, maximum=SIZE)
     color_encoding: ColorEncoding = doc("layout of `color`")
     color: bytes = doc("height*width*3 bytes, row-major")
     depth: bytes = doc("height*width little-endian uint16 depth values, 0 = no return")
@@ -56,13 +81,19 @@ class Frame:
         maxItems=3,
     )
 
+    INVARIANTS: ClassVar[tuple[Invariant, ...]] = (
+        ("len(color) == width * height * 3", lambda f: len(f.color) == f.width * f.height * 3),
+        ("len(depth) == width * height * 2", lambda f: len(f.depth) == f.width * f.height * 2),
+        ("gravity is null or a unit vector (norm 1 +- 0.01)", lambda f: _unit(f.gravity)),
+    )
+
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class TruthObject:
     """Ground truth of one object in a rendered frame."""
 
     label: str = doc("object class")
-    box: list[int] = doc("visible bounding box [x, y, w, h]", minItems=4, maxItems=4)
+    box: list[int] = doc("visible bounding box [x, y, w, h]", minItems=4, maxItems=4, items=NON_NEGATIVE)
     mask: bytes = doc("np.packbits of the h*w visible mask inside `box`, row-major")
     visible_fraction: float = doc("visible pixels / pixels without the arm", minimum=0, maximum=1)
     held: bool = doc("the hand carries this object")
@@ -78,9 +109,11 @@ class GroundTruth:
     seq: int = doc("sequence number of the frame this describes", minimum=0)
     stamp_ns: int = doc("stamp of that frame", minimum=0)
     objects: list[TruthObject] = doc("every object in view")
-    hand_box: list[int] | None = doc("hand and forearm box [x, y, w, h], null when out of view")
+    hand_box: list[int] | None = doc(
+        "hand and forearm box [x, y, w, h], null when out of view", minItems=4, maxItems=4, items=NON_NEGATIVE
+    )
     object: str | None = doc("object acted on, null when idle")
-    action: str = doc("current action, one of the ACTIONS or 'idle'")
+    action: str = doc("current action, one of the ACTIONS or 'idle'", enum=[*ACTIONS, IDLE])
     execution: int = doc("index of the current execution in the demonstration, -1 when idle", minimum=-1)
 
 
@@ -106,12 +139,16 @@ class DemoControl:
 class Hypothesis:
     """One region found in a frame: an object standing on the table, or the hand."""
 
-    box: list[int] = doc("bounding box [x, y, w, h]", minItems=4, maxItems=4)
+    box: list[int] = doc("bounding box [x, y, w, h]", minItems=4, maxItems=4, items=NON_NEGATIVE)
     area: int = doc("pixels in the region", minimum=0)
     centroid: list[float] = doc("3-D centroid [x, y, z], camera frame, metres", minItems=3, maxItems=3)
     height: float = doc("highest point above the table plane, metres")
-    angle: float = doc("orientation of the region's major axis in the image, degrees in [-90, 90)")
-    patch: bytes = doc("32*32 uint8 grey patch of the box (1024 bytes), row-major")
+    angle: float = doc(
+        "orientation of the region's major axis in the image, degrees in [-90, 90)",
+        minimum=-90,
+        exclusiveMaximum=90,
+    )
+    patch: bytes = doc("32*32 uint8 grey patch of the box (1024 bytes), row-major", size=PATCH_BYTES)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -124,10 +161,12 @@ class Hypotheses:
     seq: int = doc("seq of the frame", minimum=0)
     stamp_ns: int = doc("stamp of the frame", minimum=0)
     frame_id: str = doc("camera frame name")
-    width: int = doc("image width", minimum=0)
-    height: int = doc("image height", minimum=0)
+    width: int = doc("image width", minimum=0, maximum=SIZE)
+    height: int = doc("image height", minimum=0, maximum=SIZE)
     status: HypothesesStatus = doc("ok, or why nothing was segmented")
-    plane: list[float] | None = doc("table plane [a, b, c, d], a*x+b*y+c*z+d=0, normal to the camera")
+    plane: list[float] | None = doc(
+        "table plane [a, b, c, d], a*x+b*y+c*z+d=0, normal to the camera", minItems=4, maxItems=4
+    )
     inlier_fraction: float = doc("fraction of sampled points on the plane", minimum=0, maximum=1)
     objects: list[Hypothesis] = doc("object hypotheses, largest first")
     hand: Hypothesis | None = doc("the hand, null when no skin region was found")
@@ -139,7 +178,7 @@ class ObjectLabel:
 
     label: str = doc("object class")
     score: float = doc("SVM decision value of that class")
-    box: list[int] = doc("bounding box [x, y, w, h]", minItems=4, maxItems=4)
+    box: list[int] = doc("bounding box [x, y, w, h]", minItems=4, maxItems=4, items=NON_NEGATIVE)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -153,9 +192,13 @@ class Observation:
     stamp_ns: int = doc("stamp of the frame", minimum=0)
     frame_id: str = doc("camera frame name")
     objects: list[ObjectLabel] = doc("recognised hypotheses, in Hypotheses order")
-    action: str = doc("hand action, one of the ACTIONS or 'idle'")
+    action: str = doc("hand action, one of the ACTIONS or 'idle'", enum=[*ACTIONS, IDLE])
     action_score: float = doc("SVM decision value of that action")
-    target: int | None = doc("index in `objects` of the object acted on, null if none")
+    target: int | None = doc("index in `objects` of the object acted on, null if none", minimum=0)
+
+    INVARIANTS: ClassVar[tuple[Invariant, ...]] = (
+        ("target is null or < len(objects)", lambda o: o.target is None or o.target < len(o.objects)),
+    )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -168,13 +211,18 @@ class Execution:
     seq: int = doc("execution sequence number", minimum=0)
     stamp_ns: int = doc("stamp of the last frame", minimum=0)
     object: str = doc("object acted on")
-    action: str = doc("action, one of the ACTIONS")
+    action: str = doc("action, one of the ACTIONS", enum=list(ACTIONS))
     first_seq: int = doc("seq of the first frame", minimum=0)
     last_seq: int = doc("seq of the last frame", minimum=0)
     first_stamp_ns: int = doc("stamp of the first frame", minimum=0)
     last_stamp_ns: int = doc("stamp of the last frame", minimum=0)
     frames: int = doc("frames voted", minimum=1)
     vote_share: float = doc("share of those frames that voted for this execution", minimum=0, maximum=1)
+
+    INVARIANTS: ClassVar[tuple[Invariant, ...]] = (
+        ("first_seq <= last_seq", lambda e: e.first_seq <= e.last_seq),
+        ("first_stamp_ns <= last_stamp_ns", lambda e: e.first_stamp_ns <= e.last_stamp_ns),
+    )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -198,12 +246,12 @@ class TaskRecognition:
     seq: int = doc("recognition sequence number", minimum=0)
     stamp_ns: int = doc("stamp of the execution that triggered it", minimum=0)
     mode: RecallMode = doc("recall mode used")
-    cue: list[list[str]] = doc("executions seen so far, [object, action] pairs")
+    cue: list[list[str]] = doc("executions seen so far, [object, action] pairs", items=PAIR)
     candidates: list[Candidate] = doc("procedures, best first")
     procedure_id: int | None = doc("best procedure, null if none matched")
     name: str | None = doc("its name")
-    sequence: list[list[str]] = doc("its full recalled sequence")
-    remaining: list[list[str]] = doc("its recalled steps after the cue")
+    sequence: list[list[str]] = doc("its full recalled sequence", items=PAIR)
+    remaining: list[list[str]] = doc("its recalled steps after the cue", items=PAIR)
     known: bool | None = doc(
         "the cue looks like a demonstrated task (familiarity >= the memory's threshold); false: a task never "
         "demonstrated, or no candidate; null: not assessed (TaskRecognition/1)"
@@ -221,7 +269,7 @@ class ProcedureLearned:
     stamp_ns: int = doc("stamp of the demonstration's end mark", minimum=0)
     procedure_id: int = doc("F3 node index", minimum=0)
     name: str = doc("procedure (task) name")
-    sequence: list[list[str]] = doc("the stored sequence of [object, action] pairs")
+    sequence: list[list[str]] = doc("the stored sequence of [object, action] pairs", items=PAIR)
     demonstrations: int = doc("demonstrations of this name consolidated so far", minimum=1)
     created: bool = doc("a new F3 node was committed")
 
@@ -235,7 +283,7 @@ class Procedure:
 
     procedure_id: int = doc("F3 node index", minimum=0)
     name: str = doc("procedure (task) name")
-    sequence: list[list[str]] = doc("full sequence read out of the F3 weights, in order")
+    sequence: list[list[str]] = doc("full sequence read out of the F3 weights, in order", items=PAIR)
     demonstrations: int = doc("demonstrations consolidated into it", minimum=0)
 
 

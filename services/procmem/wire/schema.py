@@ -53,15 +53,31 @@ def _object(cls: type, defs: dict[str, Any]) -> dict[str, Any]:
         meta = dict(f.metadata)
         prop = _type(hints[f.name], defs)
         prop["description"] = meta.pop("doc", "")
-        prop.update(meta)
+        _constrain(prop, meta)
         props[f.name] = prop
-    return {
+    out = {
         "description": (cls.__doc__ or "").strip().splitlines()[0],
         "type": "object",
         "properties": props,
         "required": [f.name for f in dataclasses.fields(cls)],
         "additionalProperties": False,
     }
+    invariants = getattr(cls, "INVARIANTS", ())
+    if invariants:
+        out["x-invariants"] = [rule for rule, _ in invariants]
+    return out
+
+
+def _constrain(prop: dict[str, Any], constraints: dict[str, Any]) -> None:
+    """Put a field's constraints on its schema: on the value, not on the null of a nullable field;
+    ``items`` merged into the item schema; a bytes length also as its base64 text length."""
+    target = prop["anyOf"][0] if "anyOf" in prop else prop
+    items = constraints.pop("items", None)
+    if items is not None:
+        _constrain(target["items"], dict(items))
+    if "x-size" in constraints:
+        target["minLength"] = target["maxLength"] = 4 * -(-constraints["x-size"] // 3)
+    target.update(constraints)
 
 
 def _type(tp: Any, defs: dict[str, Any]) -> dict[str, Any]:
