@@ -122,6 +122,79 @@ def test_export_import_round_trip_through_the_cli(tmp_path: Path) -> None:
         ("import", str(tmp_path / "bad.json"), "--db", str(dst)),
         ("export", "--db", str(tmp_path / "no")),
     ):
-        failed = subprocess.run(procmem_cmd("memory", *args), capture_output=True, text=True)
-        assert failed.returncode == 2
-        assert failed.stderr.startswith("procmem: error:") and len(failed.stderr.strip().splitlines()) == 1
+        done = subprocess.run(procmem_cmd("memory", *args), capture_output=True, text=True)
+        assert done.returncode == 2
+        assert done.stderr.startswith("procmem: error:") and len(done.stderr.strip().splitlines()) == 1
+
+
+# Issue 13, failure 6: a 0-byte file was silently re-initialised; a bad row or a dropped table gave a
+# 30-40 line traceback; `memory export -o DIR` (a folder, or a missing parent) printed a traceback.
+
+
+def _learned(path: Path) -> Path:
+    store, mem = MemoryStore(path), ProceduralMemory()
+    _learn(store, mem, "pour-bottle", list(TASKS["pour-bottle"]))
+    store.close()
+    return path
+
+
+def test_only_a_missing_path_creates_a_database(tmp_path: Path) -> None:
+    empty = tmp_path / "empty.sqlite3"
+    empty.write_bytes(b"")
+    with pytest.raises(StoreError, match="empty file"):
+        MemoryStore(empty)
+    assert empty.read_bytes() == b"" and sorted(p.name for p in tmp_path.iterdir()) == ["empty.sqlite3"]
+    with pytest.raises(StoreError, match="not a file"):
+        MemoryStore(tmp_path)
+    with pytest.raises(StoreError, match="does not exist"):
+        MemoryStore(tmp_path / "no" / "such.sqlite3")
+    blank = tmp_path / "blank.sqlite3"  # an SQLite file procmem did not make (no user_version)
+    sqlite3.connect(blank).execute("CREATE TABLE t (x)").connection.commit()
+    with pytest.raises(StoreError, match="not a procmem"):
+        MemoryStore(blank)
+
+
+@pytest.mark.parametrize(
+    ("damage", "message"),
+    [
+        (
+            "UPDATE demonstrations SET executions = '[[\"bottle\", ' WHERE id = 1",
+            "bad row 1 in table 'demonstrations'",
+        ),
+        (
+            "UPDATE demonstrations SET executions = '[[\"bottle\"]]' WHERE id = 1",
+            "bad row 1 in table 'demonstrations'",
+        ),
+        ("UPDATE procedures SET sequence = 'null'", "bad row 0 in table 'procedures'"),
+        ("UPDATE demonstrations SET stamp_ns = 'soon'", "bad row 1 in table 'demonstrations'"),
+        ("DROP TABLE procedures", "no table 'procedures'"),
+        ("ALTER TABLE demonstrations DROP COLUMN stamp_ns", "lacks column(s) stamp_ns"),
+    ],
+)
+def test_a_damaged_database_is_refused_with_one_line(tmp_path: Path, damage: str, message: str) -> None:
+    path = _learned(tmp_path / "m.sqlite3")
+    db = sqlite3.connect(path)
+    db.execute(damage)
+    db.commit()
+    db.close()
+    before = path.read_bytes()
+    with pytest.raises(StoreError) as err:
+        MemoryStore(path)
+    assert message in str(err.value) and "\n" not in str(err.value)
+    assert path.read_bytes() == before
+
+
+def test_memory_export_errors_are_one_line(tmp_path: Path) -> None:
+    import subprocess
+
+    from tests.conftest import procmem_cmd
+
+    db = _learned(tmp_path / "m.sqlite3")
+    for out in (tmp_path, tmp_path / "missing" / "m.json"):
+        done = subprocess.run(
+            procmem_cmd("memory", "export", "--db", str(db), "-o", str(out)), capture_output=True, text=True
+        )
+        assert done.returncode != 0
+        assert done.stderr.startswith("procmem: error:") and len(done.stderr.strip().splitlines()) == 1, (
+            done.stderr
+        )

@@ -47,7 +47,7 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from procmem.errors import StoreError
+    from procmem.errors import ConfigError, StoreError
     from procmem.persistence.store import MemoryStore, export_data, import_data
 
     if args.memory_verb == "tune":
@@ -56,10 +56,15 @@ def run(args: argparse.Namespace) -> int:
         if not Path(args.db).exists():
             raise StoreError(f"{args.db}: no such memory database")
         store = MemoryStore(args.db)
-        text = json.dumps(export_data(store), indent=1) + "\n"
-        store.close()
+        try:
+            text = json.dumps(export_data(store), indent=1) + "\n"
+        finally:
+            store.close()
         if args.output:
-            Path(args.output).write_text(text)
+            try:
+                Path(args.output).write_text(text)
+            except OSError as exc:
+                raise ConfigError("-o/--output", args.output, exc.strerror or str(exc)) from None
         else:
             sys.stdout.write(text)
         return 0

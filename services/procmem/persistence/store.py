@@ -7,9 +7,10 @@ for export and as a consistency check of the replay. A demonstration and the pro
 are written in one transaction, committed before ProcedureLearned goes out, so a service killed
 with SIGKILL comes back with every procedure it announced.
 
-The schema version is ``PRAGMA user_version``. A file that is not SQLite, fails ``quick_check``,
-belongs to something else or carries a newer version is refused with a StoreError and never
-written to.
+The schema version is ``PRAGMA user_version``. Only a path where no file exists creates a new
+database. A file that is empty, not SQLite, fails ``quick_check``, belongs to something else, lacks
+a table or a column, holds a row that does not parse or carries a newer version is refused with a
+StoreError (one line) and never written to.
 """
 
 from __future__ import annotations
@@ -27,6 +28,12 @@ from procmem.errors import StoreError
 
 SCHEMA_VERSION = 1
 APPLICATION = "procmem-memory"
+COLUMNS = {
+    "meta": ("key", "value"),
+    "demonstrations": ("id", "name", "executions", "stamp_ns"),
+    "procedures": ("procedure_id", "name", "sequence", "demonstrations"),
+}
+"""What a version-1 database must have (checked at open, so a damaged file fails before use)."""
 
 _SCHEMA = """
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -58,25 +65,41 @@ class ProcedureRow:
 
 
 def _pairs(text: str) -> list[Pair]:
-    return [(str(o), str(a)) for o, a in json.loads(text)]
+    pairs = json.loads(text)
+    if not isinstance(pairs, list) or not all(
+        isinstance(p, list) and len(p) == 2 and all(isinstance(v, str) for v in p) for p in pairs
+    ):
+        raise ValueError("not a list of [object, action] pairs")
+    return [(o, a) for o, a in pairs]
 
 
 class MemoryStore:
-    """One memory database file; ``open`` validates it before anything is written."""
+    """One memory database file; opening it validates it before anything is written.
+
+    A missing ``path`` gets a new database; anything else that is not a sound procmem memory
+    database is a StoreError.
+    """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        if self.path.is_file() and self.path.stat().st_size == 0:
+        create = not self.path.exists() and not self.path.is_symlink()
+        if not create and not self.path.is_file():
+            raise StoreError(f"{self.path}: is not a file (give --db a database file)")
+        if not create and self.path.stat().st_size == 0:
             raise StoreError(
-                f"{self.path}: an empty file, not a procmem memory database (only a missing path makes a new one)"
+                f"{self.path}: empty file, not a procmem memory database (remove it to start a new memory)"
             )
+        if create and not self.path.parent.is_dir():
+            raise StoreError(f"{self.path}: folder {self.path.parent} does not exist")
         try:
-            self._db = sqlite3.connect(self.path, isolation_level=None, check_same_thread=False)
-            self._check_or_create()
+            # mode=rw never creates a file: a path that vanished since the check is an error too
+            uri = f"{self.path.resolve().as_uri()}?mode={'rwc' if create else 'rw'}"
+            self._db = sqlite3.connect(uri, uri=True, isolation_level=None, check_same_thread=False)
+            self._check_or_create(create)
         except sqlite3.Error as exc:
             raise StoreError(f"{self.path}: not a usable procmem memory database ({exc})") from None
 
-    def _check_or_create(self) -> None:
+    def _check_or_create(self, create: bool) -> None:
         db = self._db
         version = int(db.execute("PRAGMA user_version").fetchone()[0])
         tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
@@ -85,8 +108,9 @@ class MemoryStore:
                 f"{self.path}: memory database schema version {version} is newer than this procmem "
                 f"({SCHEMA_VERSION}); upgrade procmem or use another --db"
             )
-        if version == 0 and tables:
-            raise StoreError(f"{self.path}: an SQLite database, but not a procmem memory database")
+        if version == 0 and not create:
+            what = "an SQLite database" if tables else "an SQLite file without tables"
+            raise StoreError(f"{self.path}: {what}, but not a procmem memory database")
         if version == 0:
             db.execute("PRAGMA journal_mode = WAL")
             with self.transaction():
@@ -97,9 +121,19 @@ class MemoryStore:
             return
         if db.execute("PRAGMA quick_check").fetchone()[0] != "ok":
             raise StoreError(f"{self.path}: memory database is corrupt (quick_check failed)")
+        for table, columns in COLUMNS.items():
+            have = {r[1] for r in db.execute(f"PRAGMA table_info({table})")}
+            if not have:
+                raise StoreError(f"{self.path}: memory database has no table {table!r} (damaged)")
+            if lacking := [c for c in columns if c not in have]:
+                raise StoreError(
+                    f"{self.path}: table {table!r} lacks column(s) {', '.join(lacking)} (damaged)"
+                )
         app = db.execute("SELECT value FROM meta WHERE key = 'application'").fetchone()
         if app is None or app[0] != APPLICATION:
             raise StoreError(f"{self.path}: not a procmem memory database")
+        self.demonstrations()  # every row parses, or the file is refused now rather than mid-run
+        self.procedures()
         db.execute("PRAGMA journal_mode = WAL")
         db.execute("PRAGMA synchronous = FULL")
 
@@ -117,14 +151,36 @@ class MemoryStore:
     # -- reading --------------------------------------------------------------------------------
 
     def demonstrations(self) -> list[Demonstration]:
-        rows = self._db.execute("SELECT name, executions, stamp_ns FROM demonstrations ORDER BY id")
-        return [Demonstration(n, _pairs(e), int(s)) for n, e, s in rows]
+        rows = self._rows("SELECT id, name, executions, stamp_ns FROM demonstrations ORDER BY id")
+        return [
+            self._row("demonstrations", r[0], lambda i, n, e, s: Demonstration(n, _pairs(e), s), r)
+            for r in rows
+        ]
 
     def procedures(self) -> list[ProcedureRow]:
-        rows = self._db.execute(
+        rows = self._rows(
             "SELECT procedure_id, name, sequence, demonstrations FROM procedures ORDER BY procedure_id"
         )
-        return [ProcedureRow(int(i), n, _pairs(s), int(d)) for i, n, s, d in rows]
+        return [
+            self._row("procedures", r[0], lambda i, n, s, d: ProcedureRow(i, n, _pairs(s), d), r)
+            for r in rows
+        ]
+
+    def _rows(self, query: str) -> list[tuple[Any, ...]]:
+        try:
+            return self._db.execute(query).fetchall()
+        except sqlite3.Error as exc:
+            raise StoreError(f"{self.path}: cannot read the memory database ({exc})") from None
+
+    def _row(self, table: str, ident: Any, build: Any, row: tuple[Any, ...]) -> Any:
+        """One row as its dataclass; a row of the wrong types or with bad JSON is a StoreError."""
+        *_, last = row
+        try:
+            if not (isinstance(row[0], int) and isinstance(row[1], str) and isinstance(last, int)):
+                raise ValueError("a column holds a value of the wrong type")
+            return build(*row)
+        except (ValueError, TypeError) as exc:
+            raise StoreError(f"{self.path}: bad row {ident!r} in table {table!r} ({exc})") from None
 
     # -- writing --------------------------------------------------------------------------------
 
