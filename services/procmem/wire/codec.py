@@ -214,10 +214,11 @@ def _scalar(tp: type[Any]) -> Check:
     def check(v: Any, where: str) -> Any:
         if isinstance(v, bool) and tp is not bool or not isinstance(v, accepted):
             raise SchemaError(where, f"expected {tp.__name__}, got {type(v).__name__}", "wrong_type")
-        if tp is float:
-            if not math.isfinite(v):
-                raise SchemaError(where, f"{v!r} is not a finite number", "out_of_range")
-            return float(v)
-        return v
+        if tp is not float:
+            return v
+        number = float(typing.cast(float, v))
+        if not math.isfinite(number):
+            raise SchemaError(where, f"{v!r} is not a finite number", "out_of_range")
+        return number
 
     return check
