@@ -130,3 +130,23 @@ def test_a_bad_key_expression_is_one_line(router: Router) -> None:
         .startswith("procmem: error: invalid key expression 'procmem/default/a//b': ")
     )
     assert "procmem: error:" not in "".join(proc.stderr.strip().splitlines()[:-1])
+
+
+def test_sequences_are_printed_in_full_as_object_action_pairs() -> None:
+    """Issue 13, failure 7: learned sequences used to print as ``[4 items]``."""
+    steps = [
+        ["bottle", "grasp"],
+        ["bottle", "move"],
+        ["bottle", "tilt"],
+        ["bottle", "put_down"],
+        ["cup", "move"],
+    ]
+    learned = messages.ProcedureLearned(
+        seq=0, stamp_ns=1, procedure_id=2, name="pour-bottle", sequence=steps, demonstrations=3, created=False
+    )
+    text = line("procmem/test/procedure/learned", *codec.encode(learned))
+    assert "sequence=[bottle:grasp bottle:move bottle:tilt bottle:put_down cup:move]" in text, text
+    rec = EXAMPLES[messages.TaskRecognition]
+    text = line("procmem/test/task/recognized", *codec.encode(rec))
+    assert "cue=[bottle:grasp]" in text and "remaining=[bottle:move]" in text, text
+    assert "candidates=[pour-bottle T=0.206 m=0.729]" in text, text

@@ -7,6 +7,7 @@ import io
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -16,11 +17,13 @@ from tests.conftest import ROOT, free_port
 
 @dataclass
 class Pipeline:
-    """A running pipeline: connect with ``cfg``; ``log`` holds the services' prefixed output."""
+    """A running pipeline: connect with ``cfg``; ``log`` holds the services' prefixed output;
+    ``launcher`` supervises its processes (tests kill them through it)."""
 
     cfg: BusConfig
     port: int
     log: io.StringIO
+    launcher: Any
 
 
 @contextlib.contextmanager
@@ -34,8 +37,8 @@ def launched(folder: Path) -> Iterator[Pipeline]:
     db = folder / "memory.sqlite3"
     env = pipeline_env(port, db)
     log = io.StringIO()
-    with Launcher(ROOT / "compose.yaml", env=env, output=log, timeout_s=120):
-        yield Pipeline(BusConfig(connect=(f"tcp/127.0.0.1:{port}",)), port, log)
+    with Launcher(ROOT / "compose.yaml", env=env, output=log, timeout_s=120) as up:
+        yield Pipeline(BusConfig(connect=(f"tcp/127.0.0.1:{port}",)), port, log, up)
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,9 @@
 """``procmem watch [KEY]``: print the decoded messages on a procmem key expression, live.
 
 Like ``ros2 topic echo``: one compact line per message (key, schema, seq and the other fields;
-bytes shown as ``<N bytes>``, long lists as ``[N items]``). A payload that does not decode is shown
+bytes shown as ``<N bytes>``, sequences of executions in full as ``[bottle:grasp bottle:move]``
+(the recall query's spelling), candidates as ``name T=activation m=match``, other long lists as
+``[N items]``). A payload that does not decode is shown
 as ``REJECTED`` with the reason, and watching goes on. Ctrl-C exits 0.
 
 Examples::
@@ -50,9 +52,17 @@ def key_expr(key: str, namespace: str) -> str:
     return key if key.split("/", 1)[0] == keys.ROOT else f"{keys.ROOT}/{namespace}/{key}"
 
 
+def _is_pair(value: Any) -> bool:
+    return isinstance(value, list) and len(value) == 2 and all(isinstance(v, str) for v in value)
+
+
 def _compact(value: Any) -> str:
     import json
 
+    if isinstance(value, list) and value and all(map(_is_pair, value)):
+        return "[" + " ".join(f"{o}:{a}" for o, a in value) + "]"
+    if isinstance(value, list) and value and all(isinstance(v, dict) and "activation" in v for v in value):
+        return "[" + ", ".join(f"{c['name']} T={c['activation']:.4g} m={c['match']:.4g}" for c in value) + "]"
     if isinstance(value, bytes):
         return f"<{len(value)} bytes>"
     if isinstance(value, float):

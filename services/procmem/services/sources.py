@@ -10,6 +10,8 @@ Specs: ``sim:SCENARIO[:SEED]``, ``mcap:FILE``, ``tum:DIR``, ``realsense``.
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -100,8 +102,11 @@ def _decoder(payload: bytes, encoding: str, expected: type[Any]) -> Callable[[],
 class SimSource:
     """The renderer, live: frame k of the scenario is rendered when capture publishes it.
 
-    A task scenario is a whole demonstration (``start`` before the first frame, ``end`` with the
-    last); ``random`` has no marks. Frames are 320x240, as ``procmem sim`` renders by default.
+    A live camera does not stop, so neither does this source: demonstration after demonstration
+    of the scenario, seeds ``SEED``, ``SEED + 1``, ... (each a new person, pace and layout), until
+    capture is stopped. A task scenario's demonstration is framed by marks (``start`` before its
+    first frame, ``end`` with its last); ``random`` has none. Each one starts one frame period
+    after the previous one ends. Frames are 320x240, as ``procmem sim`` renders by default.
     """
 
     def __init__(self, spec: str, fps: float | None = None) -> None:
@@ -112,26 +117,40 @@ class SimSource:
             raise ConfigError("sim scenario", scenario, f"use one of {', '.join(SCENARIOS)}")
         if seed and not seed.isdigit():
             raise ConfigError("sim seed", seed, "use a non-negative integer")
-        rate = DEFAULT_FPS if fps is None else fps
-        self._period = _period_ns(rate)
+        self._rate = DEFAULT_FPS if fps is None else fps
+        self._period = _period_ns(self._rate)
+        self._config = SimConfig(scenario=scenario, seed=int(seed or 0), fps=self._rate)
+        self._first = Simulation(self._config)  # opened here, so its cost is not capture's lateness
         self.name = f"sim:{spec}"
         self.dropped = 0
-        self._sim = Simulation(SimConfig(scenario=scenario, seed=int(seed or 0), fps=rate))
 
-    def _render(self, seq: int) -> Frame:
-        return sim_frame(self._sim, seq)[0]
+    def _simulation(self, seed: int) -> Any:
+        from procmem.core.sim import Simulation
+
+        if seed == self._config.seed:
+            return self._first
+        return Simulation(dataclasses.replace(self._config, seed=seed))
 
     def items(self) -> Iterator[Item]:
-        before, after = sim_controls(self._sim)
-        for mark in before:
-            yield Item("control", 0, _ready(mark))
-        for seq in range(len(self._sim)):
-            yield Item("frame", seq * self._period, lambda seq=seq: self._render(seq))  # type: ignore[misc]
-        for mark in after:
-            yield Item("control", (len(self._sim) - 1) * self._period, _ready(mark))
+        base = 0
+        for seed in itertools.count(self._config.seed):
+            sim = self._simulation(seed)
+            last = base + (len(sim) - 1) * self._period
+            before, after = sim_controls(sim)
+            for mark in before:
+                yield Item("control", base, _ready(mark))
+            for k in range(len(sim)):
+                yield Item("frame", base + k * self._period, _render(sim, k))
+            for mark in after:
+                yield Item("control", last, _ready(mark))
+            base = last + self._period
 
     def close(self) -> None:
         pass
+
+
+def _render(sim: Any, seq: int) -> Callable[[], Frame]:
+    return lambda: sim_frame(sim, seq)[0]  # type: ignore[no-any-return]
 
 
 class TumSource:

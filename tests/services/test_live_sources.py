@@ -1,0 +1,23 @@
+"""Live sources that behave like cameras (issue 13, failure 7): ``PROCMEM_SOURCE=sim:...`` used to
+play one 5 s demonstration and then capture exited; a bad ``PROCMEM_SOURCE`` crash-looped capture
+under ``procmem up`` for 60 s instead of one clear line."""
+
+from __future__ import annotations
+
+import itertools
+from procmem.core.sim import SimConfig, Simulation
+from procmem.services.sources import SimSource
+
+
+def test_a_live_sim_source_keeps_producing_a_seeded_stream_of_demonstrations() -> None:
+    source = SimSource("sort-toys:3", fps=30.0)
+    one = len(Simulation(SimConfig(scenario="sort-toys", seed=3, fps=30.0)))
+    items = list(itertools.islice(source.items(), 3 * one + 10))
+    assert len(items) == 3 * one + 10
+    offsets = [i.offset_ns for i in items]
+    assert offsets == sorted(offsets)  # one camera: time only moves on
+    marks = [i.produce() for i in items if i.kind == "control"]
+    assert [m.command for m in marks][:6] == ["start", "end"] * 3
+    frames = [i for i in items if i.kind == "frame"]
+    first, second = frames[0].produce(), frames[one].produce()
+    assert first.color != second.color  # the next demonstration is a new seed, not a repeat
