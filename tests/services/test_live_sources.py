@@ -5,6 +5,7 @@ under ``procmem up`` for 60 s instead of one clear line."""
 from __future__ import annotations
 
 import itertools
+
 from procmem.core.sim import SimConfig, Simulation
 from procmem.services.sources import SimSource
 
