@@ -11,7 +11,8 @@ import msgpack
 import zenoh
 
 parser = argparse.ArgumentParser(description="ask procmem's memory which task starts with a cue")
-parser.add_argument("-e", "--connect", default=os.environ.get("PROCMEM_CONNECT", "tcp/127.0.0.1:7447"))
+router = os.environ.get("PROCMEM_CONNECT") or f"tcp/127.0.0.1:{os.environ.get('PROCMEM_PORT') or 7447}"
+parser.add_argument("-e", "--connect", default=router, help=f"router endpoint (default {router})")
 parser.add_argument("-c", "--config", help="a Zenoh config file, e.g. certs/app.json5 from procmem certs")
 args = parser.parse_args()
 

@@ -106,5 +106,14 @@ EXAMPLES: dict[type, Any] = {
         procedures=1, executions=4, objects=["bottle"], actions=["grasp"], learned=1, recognitions=0
     ),
     m.ReplyError: m.ReplyError(error="unknown procedure 7"),
-    m.Ack: m.Ack(seq=0, service="voting", frame_seq=3, controls=1, emitted=2),
+    m.Ack: m.Ack(
+        seq=0,
+        service="voting",
+        frame_seq=3,
+        controls=1,
+        emitted=2,
+        stream="r1/0@0",
+        qos="live",
+        dropped={"qos": 2},
+    ),
 }

@@ -50,6 +50,10 @@ class TransportError(ProcmemError):
     """The Zenoh session could not be opened, or a port or endpoint is unusable."""
 
 
+class LossError(ProcmemError):
+    """A lossless run lost messages: a service dropped or rejected some (its acks say which)."""
+
+
 class RecordingError(ProcmemError):
     """An MCAP recording is missing, corrupt, truncated or not a procmem recording."""
 

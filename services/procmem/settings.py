@@ -7,6 +7,8 @@ so ``procmem --help`` stays fast; ``procmem.bus`` re-exports the bus part.
 variable               setting                                             default
 =====================  ==================================================  ======================
 ``PROCMEM_CONNECT``    endpoints to connect to, comma-separated (``-e``)   ``tcp/127.0.0.1:7447``
+``PROCMEM_PORT``       the router's port on 127.0.0.1, when no endpoint    ``7447``
+                       is given (what ``procmem up`` moves the router to)
 ``PROCMEM_MODE``       Zenoh session mode (``--mode``)                     ``client``
 ``PROCMEM_NAMESPACE``  key namespace (``-n``)                              ``default``
 ``PROCMEM_QOS``        ``live`` or ``deterministic`` (``--qos``)           ``deterministic``;
@@ -39,6 +41,7 @@ DEFAULT_SECURE_ENDPOINT = "tls/127.0.0.1:7447"
 SECURE_PROTOCOLS = ("tls/", "quic/")
 """The link protocols a secured router listens on (both TLS underneath)."""
 CONNECT_ENV = "PROCMEM_CONNECT"
+PORT_ENV = "PROCMEM_PORT"
 MODE_ENV = "PROCMEM_MODE"
 NAMESPACE_ENV = "PROCMEM_NAMESPACE"
 QOS_ENV = "PROCMEM_QOS"
@@ -75,10 +78,20 @@ def namespace(flag: str | None = None, env: Mapping[str, str] | None = None) -> 
 def connect(
     flags: list[str] | None = None, env: Mapping[str, str] | None = None, *, secure: bool = False
 ) -> tuple[str, ...]:
-    """Endpoints to connect to: the ``-e`` flags, then ``$PROCMEM_CONNECT``, then the default
-    (``tls/`` on a secured bus)."""
+    """Endpoints to connect to: the ``-e`` flags, then ``$PROCMEM_CONNECT``, then the router on
+    127.0.0.1 at ``$PROCMEM_PORT``, then the default (``tls/`` on a secured bus)."""
+    if flags:
+        return tuple(flags)
+    endpoints = _env(CONNECT_ENV, env)
+    if endpoints:
+        return tuple(endpoints.split(","))
     default = DEFAULT_SECURE_ENDPOINT if secure else DEFAULT_ENDPOINT
-    return tuple(flags or (_env(CONNECT_ENV, env) or default).split(","))
+    port = _env(PORT_ENV, env)
+    if port is None:
+        return (default,)
+    if not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConfigError(PORT_ENV, port, "use a TCP port number, 1-65535")
+    return (f"{default.rsplit(':', 1)[0]}:{int(port)}",)
 
 
 def secure_folder(flag: str | None = None, env: Mapping[str, str] | None = None) -> str | None:
@@ -132,7 +145,7 @@ def add_bus_args(parser: argparse.ArgumentParser) -> None:
         "--connect",
         action="append",
         metavar="ENDPOINT",
-        help=f"endpoint to connect to (default ${CONNECT_ENV} or {DEFAULT_ENDPOINT})",
+        help=f"endpoint to connect to (default ${CONNECT_ENV}, else tcp/127.0.0.1:${PORT_ENV}, else {DEFAULT_ENDPOINT})",
     )
     g.add_argument("-l", "--listen", action="append", metavar="ENDPOINT", help="endpoint to listen on")
     g.add_argument(

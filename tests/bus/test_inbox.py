@@ -26,7 +26,7 @@ def test_ring_keys_keep_the_newest_and_count_the_rest() -> None:
         ("frame", b"\x04"),
         ("mark", b"\x04"),
     ]
-    assert inbox.dropped == 3
+    assert inbox.dropped.total() == 3
 
 
 def test_other_keys_are_never_dropped() -> None:
@@ -34,4 +34,4 @@ def test_other_keys_are_never_dropped() -> None:
     for i in range(100):
         inbox.put("frame", bytes([i]), "e")
     assert [p for _, p in drain(inbox)] == [bytes([i]) for i in range(100)]
-    assert inbox.dropped == 0
+    assert inbox.dropped.total() == 0

@@ -20,7 +20,16 @@ def write_sample(path: Path, n: int = 200, chunk_size: int = 2000) -> None:
     with RecordingWriter(path, chunk_size=chunk_size) as w:
         for i in range(n):
             key = CONTROL if i % 10 == 0 else ACKS
-            msg = m.Ack(seq=i, service="x", frame_seq=i, controls=None, emitted=None)
+            msg = m.Ack(
+                seq=i,
+                service="x",
+                frame_seq=i,
+                controls=None,
+                emitted=None,
+                stream=None,
+                qos="deterministic",
+                dropped={},
+            )
             w.write_message(key, msg, log_time_ns=1_000 + 10 * i)
 
 
@@ -32,7 +41,7 @@ def test_messages_come_back_in_log_time_order_with_filters(tmp_path: Path) -> No
     got = list(rec.messages())
     assert [g.log_time_ns for g in got] == [1_000 + 10 * i for i in range(200)]
     assert {g.key for g in got} == {CONTROL, ACKS}
-    assert all(g.encoding == "application/msgpack;schema=Ack/1" for g in got)
+    assert all(g.encoding == "application/msgpack;schema=Ack/2" for g in got)
     assert [g.sequence for g in got] == list(range(200))
     assert len(list(rec.messages(keys="procmem/*/demo/**"))) == 20
     window = list(rec.messages(start_ns=1_100, end_ns=1_200))
@@ -47,7 +56,7 @@ def test_summary_counts_channels_bytes_and_times(tmp_path: Path) -> None:
     assert (s.start_ns, s.end_ns, s.duration_ns) == (1_000, 2_990, 1_990)
     by_key = {c.key: c for c in s.channels}
     assert by_key[CONTROL].count == 20 and by_key[ACKS].count == 180
-    assert by_key[CONTROL].schema == "Ack/1" and s.schemas == ["Ack/1"]
+    assert by_key[CONTROL].schema == "Ack/2" and s.schemas == ["Ack/2"]
     total = sum(len(g.payload) for g in open_recording(path).messages())
     assert sum(c.bytes for c in s.channels) == total
 

@@ -41,7 +41,11 @@ def execution(seq: int, pair: tuple[str, str]) -> messages.Execution:
 
 
 def control(seq: int, command: str, task: str) -> messages.DemoControl:
-    return messages.DemoControl(seq=seq, stamp_ns=5_000 + seq, command=command, task=task, frame_seq=-1)  # type: ignore[arg-type]
+    """A mark as voting forwards it: a start or reset opens a stream (frame_seq -1), an end closes it."""
+    frame_seq = 0 if command == "end" else -1
+    return messages.DemoControl(
+        seq=seq, stamp_ns=5_000 + seq, command=command, task=task, frame_seq=frame_seq
+    )  # type: ignore[arg-type]
 
 
 def demo(task: str, steps: list[tuple[str, str]], first: int = 0) -> list[tuple[str, Any]]:
@@ -133,14 +137,25 @@ def test_empty_and_never_ending_demonstrations(service: MemoryService) -> None:
 
 def test_acks_wait_for_every_message_voting_emitted(service: MemoryService) -> None:
     stream = demo("water-flower", WATER)
-    voting_ack = messages.Ack(seq=0, service="voting", frame_seq=40, controls=2, emitted=len(stream))
-    assert service.handle("ack/voting", voting_ack) == []
-    assert service.ack("ack/voting", voting_ack) is None  # nothing processed yet
+    voting_ack = messages.Ack(
+        seq=0,
+        service="voting",
+        frame_seq=40,
+        controls=2,
+        emitted=len(stream),
+        stream=None,
+        qos="deterministic",
+        dropped={},
+    )
     acks = []
-    for key, msg in stream:
+    for key, msg in stream[:-1]:
         service.handle(key, msg)
         acks.append(service.ack(key, msg))
-    assert acks[:-1] == [None] * (len(stream) - 1)
+    assert service.handle("ack/voting", voting_ack) == []
+    acks.append(service.ack("ack/voting", voting_ack))  # the end mark voting counted is not here yet
+    service.handle(*stream[-1])
+    acks.append(service.ack(*stream[-1]))
+    assert acks[:-1] == [None] * len(stream)
     last = acks[-1]
     assert last is not None and (last.service, last.frame_seq, last.controls) == ("memory", 40, 2)
 
@@ -262,7 +277,16 @@ def test_the_memory_process_learns_recognises_answers_and_survives_sigkill(route
                 bus.publish_to(bus.key(key), msg)
             bus.publish_to(
                 keys.ack_key("test", "voting"),
-                messages.Ack(seq=0, service="voting", frame_seq=99, controls=5, emitted=len(stream)),
+                messages.Ack(
+                    seq=0,
+                    service="voting",
+                    frame_seq=99,
+                    controls=5,
+                    emitted=len(cue(TOAST[:3])),  # voting counts within the stream (the cue's)
+                    stream=None,
+                    qos="deterministic",
+                    dropped={},
+                ),
             )
             got = collect(inbox, bus, lambda g: len(g) == 6)  # 2 learned, 3 recognised, 1 ack
             learned = [m for k, m in got if k == keys.PROCEDURE_LEARNED.suffix]
@@ -366,7 +390,7 @@ def test_voting_and_memory_processes_learn_and_recognise_with_chained_acks(route
         ("pour-bottle", [list(p) for p in pour[1:]]),
         ("pour-bottle", [list(p) for p in pour[2:]]),
     ]
-    assert (acks[-1].frame_seq, acks[-1].controls) == (len(cue_labels) - 1, 5)
+    assert (acks[-1].frame_seq, acks[-1].controls) == (len(cue_labels) - 1, 1)  # counted within the cue stream
 
 
 def test_the_memory_process_takes_tuned_params(router, bus_cfg, tmp_path) -> None:  # type: ignore[no-untyped-def]

@@ -18,7 +18,14 @@ def test_handle_gives_one_valid_hypotheses_per_frame_with_status():
     blank = service.handle("frame", blank_frame(1))[0][1]
     assert (blank.status, blank.plane, blank.objects, blank.hand) == ("no_depth", None, [], None)
     assert service.ack("frame", blank_frame(1)) == messages.Ack(
-        seq=0, service="segmentation", frame_seq=1, controls=None, emitted=None
+        seq=0,
+        service="segmentation",
+        frame_seq=1,
+        controls=None,
+        emitted=None,
+        stream=None,
+        qos="deterministic",
+        dropped={},
     )
 
 

@@ -235,8 +235,18 @@ def test_the_voting_process_over_the_bus_publishes_each_execution_once_in_order(
         _, err = proc.communicate(timeout=10)
     assert got == expected
     assert summary(got) == ["start", *WATER, "end", "start", *WATER[1:], "end"]
-    assert len(acks) == len(stream)  # one per handled message; the garbage one is rejected, not acked
-    assert (acks[-1].frame_seq, acks[-1].controls, acks[-1].emitted) == (stream[-2][1].seq, 4, len(expected))
+    assert len(acks) == len(stream) + 1  # one per message; the garbage one is acknowledged as rejected
+    assert acks[0].dropped == {"rejected:not_msgpack": 1}
+    # counts start afresh with each stream (its first mark): the last one emitted its start, the
+    # executions after the first and its end
+    starts = [
+        i for i, (_, m) in enumerate(expected) if isinstance(m, messages.DemoControl) and m.frame_seq == -1
+    ]
+    assert (acks[-1].frame_seq, acks[-1].controls, acks[-1].emitted) == (
+        stream[-2][1].seq,
+        2,
+        len(expected) - starts[-1],
+    )
     assert proc.returncode == 0, err
     assert "rejected" in err
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import logging
 import signal
 import sys
@@ -41,13 +42,22 @@ class Rejections:
         self.service = service
         self.counts: collections.Counter[str] = collections.Counter()
 
-    def add(self, key: str, error: ProcmemError) -> None:
+    def add(self, key: str, error: Exception, seq: int | None = None) -> str:
+        """Count ``error`` by kind (a SchemaError's kind, else its class name); log the first of each
+        kind with the key and seq; returns the kind."""
         kind = error.kind if isinstance(error, SchemaError) else type(error).__name__
         self.counts[kind] += 1
         if self.counts[kind] == 1:
+            at = "" if seq is None else f" seq {seq}"
             log.warning(
-                "%s: rejected a message on %s (%s): %s; counting further ones", self.service, key, kind, error
+                "%s: rejected a message on %s%s (%s): %s; counting further ones",
+                self.service,
+                key,
+                at,
+                kind,
+                error if isinstance(error, ProcmemError) else repr(error),
             )
+        return kind
 
     @property
     def total(self) -> int:
@@ -152,33 +162,65 @@ def _loop(
     ack_key = keys.ack_key(bus.cfg.namespace, service.name)
     prefix = bus.key("")
     handled = 0
+    run: str | None = None
+    dropped: collections.Counter[str] = collections.Counter()
+    """Inputs of the current stream run not handled, by reason (what acks report)."""
+    attempts: dict[str, int] = {}
+    """The latest attempt seen at each stream."""
+    stale = 0
     while not stop.is_set():
-        item = inbox.get(timeout=STOP_POLL_S)
+        item = inbox.get_tagged(timeout=STOP_POLL_S)
         if item is None:
             continue
-        key, payload, encoding = item
+        key, payload, encoding, tag = item
         suffix = key[len(prefix) :]
+        if tag is not None:
+            if tag.attempt < attempts.get(tag.stream, 0):
+                stale += 1  # an abandoned attempt at a stream played again: its results are not wanted
+                continue
+            attempts[tag.stream] = tag.attempt
+        if (tag.run if tag is not None else None) != run:
+            run = tag.run if tag is not None else None
+            dropped.clear()
+        msg = None
+        service.current = tag
         try:
             msg = codec.decode(payload, encoding, keys.message_on(suffix))
             outputs = service.handle(suffix, msg)
-        except ProcmemError as exc:
-            rejections.add(key, exc)
-            continue
+            ack = service.ack(suffix, msg)
+        except Exception as exc:  # one message never stops a service: count it, ack it, go on
+            kind = rejections.add(key, exc, codec.peek_seq(payload))
+            dropped[f"rejected:{kind}"] += 1
+            outputs, ack = [], _rejected_ack(service, suffix, msg, payload)
         for topic, out in outputs:
-            bus.publish(topic, out)
-        ack = service.ack(suffix, msg)
+            bus.publish(topic, out, tag.of(getattr(out, "seq", None)) if tag is not None else None)
         if ack is not None:
-            bus.publish_to(ack_key, ack)
+            losses = {**service.drops(), **dropped}
+            if inbox.dropped[run]:
+                losses["qos"] = inbox.dropped[run]
+            ack = dataclasses.replace(ack, stream=run, qos=bus.cfg.qos, dropped=losses)
+            bus.publish_to(ack_key, ack, tag.of(None) if tag is not None else None)
             progress.last = ack
         handled += 1
     log.info(
-        "%s: stopped after %d messages; rejected %d %s; dropped %d stale frames",
+        "%s: stopped after %d messages; rejected %d %s; dropped %d frames (live QoS); skipped %d of "
+        "abandoned attempts",
         service.name,
         handled,
         rejections.total,
         dict(rejections.counts),
-        inbox.dropped,
+        inbox.dropped.total(),
+        stale,
     )
+
+
+def _rejected_ack(service: Service, suffix: str, msg: Any, payload: bytes) -> Ack | None:
+    """The ack of a message that was rejected, so lockstep moves on (its seq read leniently)."""
+    try:
+        return service.ack_rejected(suffix, msg, codec.peek_seq(payload))
+    except Exception as exc:  # the service's state is beyond acknowledging: say so once, go on
+        log.warning("%s: cannot acknowledge a rejected message on %s: %r", service.name, suffix, exc)
+        return None
 
 
 def wait_for(predicate: Any, timeout_s: float, interval_s: float = 0.02) -> bool:

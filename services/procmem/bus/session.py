@@ -21,7 +21,7 @@ import zenoh
 
 from procmem.errors import ConfigError, ProcmemError, TransportError
 from procmem.settings import BusConfig
-from procmem.wire import codec, keys
+from procmem.wire import codec, keys, streams
 from procmem.wire.keys import Topic
 
 LIVE_RING = 2
@@ -36,6 +36,8 @@ QUERY_TIMEOUT_S = 5.0
 
 OnSample = Callable[[str, bytes, str], None]
 """A subscriber's callback: (key, payload, encoding) of each sample."""
+OnTaggedSample = Callable[[str, bytes, str, "streams.Tag | None"], None]
+"""A subscriber's callback that also takes the sample's stream tag."""
 OnQuery = Callable[[str, str], tuple[str, Any]]
 """A queryable's answer to (key, parameters): (reply key, message); a ProcmemError is an error reply."""
 
@@ -106,31 +108,45 @@ def open_session(cfg: BusConfig, program: str = "") -> zenoh.Session:
         raise TransportError(f"cannot {verb} {where}: {_first_line(exc)}") from None
 
 
+Item = tuple[str, bytes, str, "streams.Tag | None"]
+"""What an inbox holds: key, payload, encoding and the sample's stream tag."""
+
+
 @dataclass
 class Inbox:
-    """Arrival-ordered queue fed by Zenoh callbacks; ring-limited keys keep only their newest items."""
+    """Arrival-ordered queue fed by Zenoh callbacks; ring-limited keys keep only their newest items.
+
+    The ring (live QoS) spares the samples of a lossless stream (a lockstep replay's): a live
+    service keeps every one of them, so a replay never needs the services restarted in another
+    mode. ``dropped`` counts what the ring threw away, per stream run (None: untagged samples).
+    """
 
     ring_keys: frozenset[str] = frozenset()
     ring: int = LIVE_RING
-    dropped: int = 0
-    _items: collections.deque[tuple[str, bytes, str]] = field(default_factory=collections.deque)
+    dropped: collections.Counter[str | None] = field(default_factory=collections.Counter)
+    _items: collections.deque[Item] = field(default_factory=collections.deque)
     _cond: threading.Condition = field(default_factory=threading.Condition)
 
-    def put(self, key: str, payload: bytes, encoding: str) -> None:
+    def put(self, key: str, payload: bytes, encoding: str, tag: streams.Tag | None = None) -> None:
         with self._cond:
-            if key in self.ring_keys:
+            if key in self.ring_keys and not (tag is not None and tag.lossless):
                 same = [i for i, item in enumerate(self._items) if item[0] == key]
                 for i in reversed(same[: max(0, len(same) - self.ring + 1)]):  # oldest go
+                    old = self._items[i][3]
                     del self._items[i]
-                    self.dropped += 1
-            self._items.append((key, payload, encoding))
+                    self.dropped[old.run if old is not None else None] += 1
+            self._items.append((key, payload, encoding, tag))
             self._cond.notify()
 
-    def get(self, timeout: float) -> tuple[str, bytes, str] | None:
+    def get_tagged(self, timeout: float) -> Item | None:
         with self._cond:
             if not self._items:
                 self._cond.wait(timeout)
             return self._items.popleft() if self._items else None
+
+    def get(self, timeout: float) -> tuple[str, bytes, str] | None:
+        item = self.get_tagged(timeout)
+        return None if item is None else item[:3]
 
 
 class Bus:
@@ -194,18 +210,27 @@ class Bus:
     def publisher(self, topic: Topic) -> zenoh.Publisher:
         return self.declare_publisher(topic.key(self.cfg.namespace), topic.qos)
 
-    def put(self, key: str, payload: bytes, encoding: str, qos: keys.QosClass = "lossless") -> None:
-        """Publish raw bytes (replay uses this to republish recordings verbatim)."""
-        self.declare_publisher(key, qos).put(payload, encoding=zenoh.Encoding(encoding))
+    def put(
+        self,
+        key: str,
+        payload: bytes,
+        encoding: str,
+        qos: keys.QosClass = "lossless",
+        tag: streams.Tag | None = None,
+    ) -> None:
+        """Publish raw bytes (replay uses this to republish recordings verbatim), with a stream tag."""
+        self.declare_publisher(key, qos).put(
+            payload, encoding=zenoh.Encoding(encoding), attachment=_attach(tag)
+        )
 
-    def publish(self, topic: Topic, msg: Any) -> None:
+    def publish(self, topic: Topic, msg: Any, tag: streams.Tag | None = None) -> None:
         payload, encoding = codec.encode(msg)
-        self.publisher(topic).put(payload, encoding=zenoh.Encoding(encoding))
+        self.publisher(topic).put(payload, encoding=zenoh.Encoding(encoding), attachment=_attach(tag))
 
-    def publish_to(self, key: str, msg: Any) -> None:
+    def publish_to(self, key: str, msg: Any, tag: streams.Tag | None = None) -> None:
         """Publish a message on a key outside the topic table (acks)."""
         payload, encoding = codec.encode(msg)
-        self.put(key, payload, encoding)
+        self.put(key, payload, encoding, tag=tag)
 
     def listen(self, key_expr: str, on_sample: OnSample) -> zenoh.Subscriber:
         """Subscribe to an absolute key expression; ``on_sample`` runs on Zenoh's receive thread.
@@ -224,10 +249,23 @@ class Bus:
         self._declared.append(subscriber)
         return subscriber
 
+    def listen_tagged(self, key_expr: str, on_sample: OnTaggedSample) -> zenoh.Subscriber:
+        """``listen``, with each sample's stream tag (its attachment) as a fourth argument."""
+
+        def listener(sample: zenoh.Sample) -> None:
+            tag = streams.parse(sample.attachment.to_string()) if sample.attachment is not None else None
+            on_sample(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), tag)
+
+        subscriber = self._session().declare_subscriber(
+            key_expr, zenoh.handlers.Callback(listener, indirect=False)
+        )
+        self._declared.append(subscriber)
+        return subscriber
+
     def subscribe(self, key_exprs: list[str], inbox: Inbox) -> None:
         """Subscribe to absolute key expressions, all feeding one inbox in publication order."""
         for expr in key_exprs:
-            self.listen(expr, inbox.put)
+            self.listen_tagged(expr, inbox.put)
 
     def answer(self, key_expr: str, on_query: OnQuery) -> None:
         """Answer gets on an absolute key expression with ``on_query`` (called on a Zenoh thread)."""
@@ -263,3 +301,7 @@ class Bus:
         """Names of the procmem programs whose liveliness tokens are visible now."""
         replies = self._session().liveliness().get(keys.alive_key(self.cfg.namespace, "*"), timeout=timeout_s)
         return {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None}
+
+
+def _attach(tag: streams.Tag | None) -> str | None:
+    return None if tag is None else tag.text()

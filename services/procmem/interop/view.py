@@ -130,7 +130,7 @@ def view(
                 for twin in twins.of(key, msg, time.time_ns()):
                     server.log(twin.channel.topic, twin.payload, twin.log_time_ns)
                     stats.sent += 1
-            stats.dropped_frames = inbox.dropped
+            stats.dropped_frames = inbox.dropped.total()
             stats.rejected = rejections.total
     finally:
         server.stop()

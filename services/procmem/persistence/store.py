@@ -26,19 +26,21 @@ from typing import Any
 from procmem.core.emart import ProceduralMemory
 from procmem.errors import StoreError
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""2 added ``demonstrations.origin``; a version-1 file gets the column (null) when opened."""
 APPLICATION = "procmem-memory"
 COLUMNS = {
     "meta": ("key", "value"),
     "demonstrations": ("id", "name", "executions", "stamp_ns"),
     "procedures": ("procedure_id", "name", "sequence", "demonstrations"),
 }
-"""What a version-1 database must have (checked at open, so a damaged file fails before use)."""
+"""What every version must have (checked at open, so a damaged file fails before use)."""
 
 _SCHEMA = """
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE demonstrations (
-    id INTEGER PRIMARY KEY, name TEXT NOT NULL, executions TEXT NOT NULL, stamp_ns INTEGER NOT NULL
+    id INTEGER PRIMARY KEY, name TEXT NOT NULL, executions TEXT NOT NULL, stamp_ns INTEGER NOT NULL,
+    origin TEXT UNIQUE
 );
 CREATE TABLE procedures (
     procedure_id INTEGER PRIMARY KEY, name TEXT NOT NULL, sequence TEXT NOT NULL,
@@ -54,6 +56,8 @@ class Demonstration:
     name: str
     executions: list[Pair]
     stamp_ns: int
+    origin: str | None = None
+    """Where it came from (stream and mark), so a stream played again is not learned twice."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -136,6 +140,11 @@ class MemoryStore:
         self.procedures()
         db.execute("PRAGMA journal_mode = WAL")
         db.execute("PRAGMA synchronous = FULL")
+        if version == 1:
+            with self.transaction():
+                db.execute("ALTER TABLE demonstrations ADD COLUMN origin TEXT")
+                db.execute("CREATE UNIQUE INDEX demonstrations_origin ON demonstrations (origin)")
+                db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
 
     @contextlib.contextmanager
     def transaction(self) -> Iterator[None]:
@@ -157,6 +166,10 @@ class MemoryStore:
             for r in rows
         ]
 
+    def has_origin(self, origin: str) -> bool:
+        """Whether a demonstration from ``origin`` is stored already."""
+        return bool(self._rows_with("SELECT 1 FROM demonstrations WHERE origin = ?", (origin,)))
+
     def procedures(self) -> list[ProcedureRow]:
         rows = self._rows(
             "SELECT procedure_id, name, sequence, demonstrations FROM procedures ORDER BY procedure_id"
@@ -167,8 +180,11 @@ class MemoryStore:
         ]
 
     def _rows(self, query: str) -> list[tuple[Any, ...]]:
+        return self._rows_with(query, ())
+
+    def _rows_with(self, query: str, params: tuple[Any, ...]) -> list[tuple[Any, ...]]:
         try:
-            return self._db.execute(query).fetchall()
+            return self._db.execute(query, params).fetchall()
         except sqlite3.Error as exc:
             raise StoreError(f"{self.path}: cannot read the memory database ({exc})") from None
 
@@ -189,8 +205,8 @@ class MemoryStore:
         try:
             with self.transaction():
                 self._db.execute(
-                    "INSERT INTO demonstrations (name, executions, stamp_ns) VALUES (?, ?, ?)",
-                    (demo.name, json.dumps(demo.executions), demo.stamp_ns),
+                    "INSERT INTO demonstrations (name, executions, stamp_ns, origin) VALUES (?, ?, ?, ?)",
+                    (demo.name, json.dumps(demo.executions), demo.stamp_ns, demo.origin),
                 )
                 self._put(procedures)
         except sqlite3.Error as exc:

@@ -20,7 +20,7 @@ from pathlib import Path
 from procmem.bus import Bus
 from procmem.errors import SchemaError
 from procmem.recording.writer import RecordingWriter
-from procmem.wire import codec, keys, messages
+from procmem.wire import codec, keys, messages, streams
 
 log = logging.getLogger(__name__)
 
@@ -41,6 +41,9 @@ class RecordStats:
     skipped: collections.Counter[str] = field(default_factory=collections.Counter)
     no_twins: collections.Counter[str] = field(default_factory=collections.Counter)
     """Recorded messages the ``also`` writer rejected (they do not decode), per key."""
+    repeats: int = 0
+    """Samples not written because they repeat one of the same key, stream and seq (a stream
+    played again after a restart)."""
 
     @property
     def messages(self) -> int:
@@ -97,14 +100,23 @@ def record(
     ack_prefix = f"{keys.ROOT}/{bus.cfg.namespace}/ack/"
     samples: queue.SimpleQueue[tuple[str, bytes, str, int]] = queue.SimpleQueue()
 
-    def listener(key: str, payload: bytes, encoding: str) -> None:
-        if wanted(key):
-            samples.put((key, payload, encoding, time.time_ns()))
-
     stats = RecordStats(Path(path))
+    seen: set[tuple[str, str, int]] = set()
+
+    def listener(key: str, payload: bytes, encoding: str, tag: streams.Tag | None) -> None:
+        if not wanted(key):
+            return
+        if tag is not None and tag.seq is not None:  # a stream played again repeats its messages
+            ident = (key, tag.stream, tag.seq)
+            if ident in seen:
+                stats.repeats += 1
+                return
+            seen.add(ident)
+        samples.put((key, payload, encoding, time.time_ns()))
+
     with RecordingWriter(path) as writer:
         writer.flush()  # the header reaches the disk at once: an early crash leaves an MCAP file
-        subscriber = bus.listen(subscription(exprs, bus.cfg.namespace), listener)
+        subscriber = bus.listen_tagged(subscription(exprs, bus.cfg.namespace), listener)
         bus.alive()
         log.info("recording %s to %s", ", ".join(exprs), path)
         began = time.monotonic()

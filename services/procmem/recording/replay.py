@@ -9,18 +9,22 @@ pipeline has finished with all of it) before the next starts, since frame seqs r
 
 from __future__ import annotations
 
+import logging
+import secrets
 import threading
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from procmem.bus import Bus
-from procmem.errors import ConfigError, RecordingError
-from procmem.recording.lockstep import AckGate, Stopped, terminal_service
+from procmem.errors import ConfigError, RecordingError, TransportError
+from procmem.recording.lockstep import REWINDS, AckGate, Rewind, Stopped, terminal_service
 from procmem.recording.reader import Recording, open_recording
 from procmem.runtime import SYSTEM_CLOCK, Clock
-from procmem.wire import keys
+from procmem.wire import keys, streams
 from procmem.wire.messages import DemoControl, Frame
+
+log = logging.getLogger(__name__)
 
 STALL_TIMEOUT_S = 60.0
 
@@ -62,6 +66,8 @@ class ReplayStats:
     frames: int = 0
     controls: int = 0
     passes: int = 0
+    rewinds: int = 0
+    """Files played again from their start because a service restarted (lockstep)."""
     terminal: str | None = None
     per_key: dict[str, int] = field(default_factory=dict)
 
@@ -145,12 +151,17 @@ def replay(
         stats.terminal = terminal_service(bus, options.ack_from)
         gate = AckGate(bus, stats.terminal, options.stall_timeout_s, stop)
     began = clock.monotonic_ns()
+    session = secrets.token_hex(4)
     try:
         while not stop.is_set():
-            for rec in recs:
+            for index, rec in enumerate(recs):
                 if stop.is_set():
                     break
-                _play(bus, rec, options, keymap, gate, stats, stop, clock)
+                stream = f"replay-{session}/{stats.passes}/{index}"
+                if gate is None:
+                    _play(bus, rec, options, keymap, None, stats, stop, clock, streams.Tag(stream))
+                else:
+                    _lockstep(bus, rec, options, keymap, gate, stats, stop, clock, stream)
             stats.passes += 1
             if not options.loop:
                 break
@@ -163,6 +174,33 @@ def replay(
     return stats
 
 
+def _lockstep(
+    bus: Bus,
+    rec: Recording,
+    options: ReplayOptions,
+    keymap: KeyMap,
+    gate: AckGate,
+    stats: ReplayStats,
+    stop: threading.Event,
+    clock: Clock,
+    stream: str,
+) -> None:
+    """One file in lockstep, played again from its start (the next attempt) after a restart."""
+    for attempt in range(REWINDS + 1):
+        tag = streams.Tag(stream, attempt, lossless=True)
+        try:
+            _play(bus, rec, options, keymap, gate, stats, stop, clock, tag)
+            return
+        except Rewind as why:
+            if attempt == REWINDS:
+                raise TransportError(
+                    f"lockstep: {rec.path}: gave up after {REWINDS} rewinds ({why})"
+                ) from None
+            log.warning("lockstep: %s; playing %s again from its start", why, rec.path)
+            stats.rewinds += 1
+            gate.restored()
+
+
 def _play(
     bus: Bus,
     rec: Recording,
@@ -172,24 +210,27 @@ def _play(
     stats: ReplayStats,
     stop: threading.Event,
     clock: Clock,
+    tag: streams.Tag,
 ) -> None:
-    """One pass over one file."""
+    """One pass over one file, every sample tagged with its stream run."""
     ns = bus.cfg.namespace
     frame_key, control_key = keys.FRAME.key(ns), keys.DEMO_CONTROL.key(ns)
     origin = rec.start_ns or 0
     lo = None if options.start_s is None else origin + int(options.start_s * 1e9)
     hi = None if options.end_s is None else origin + int(options.end_s * 1e9)
     if gate is not None:
-        gate.new_stream()
+        gate.start_run(tag)
     t0: tuple[float, int] | None = None
     for msg in rec.messages(key_filter(options.keys), lo, hi):
         if stop.is_set():
             return
         key = keymap(msg.key)
         mark = rec.decoded(msg, DemoControl) if gate is not None and key == control_key else None
+        seq = mark.seq if mark is not None else None
         if gate is not None:
             if key == frame_key:
-                gate.before_frame(rec.decoded(msg, Frame).seq, options.window)
+                seq = rec.decoded(msg, Frame).seq
+                gate.before_frame(seq, options.window)
         elif options.rate > 0:
             if t0 is None:
                 t0 = (clock.monotonic_ns(), msg.log_time_ns)
@@ -199,7 +240,7 @@ def _play(
                 return
         topic = keys.topic_for_key(key)
         qos: keys.QosClass = "lossless" if gate is not None or topic is None else topic.qos
-        bus.put(key, msg.payload, msg.encoding, qos)
+        bus.put(key, msg.payload, msg.encoding, qos, tag.of(seq))
         if gate is not None and mark is not None:
             gate.sent_control(mark.frame_seq)
         stats.messages += 1

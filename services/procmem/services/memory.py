@@ -77,8 +77,12 @@ class MemoryService(Service):
         self.session = DemonstrationSession(demo_limit=demo_limit)
         self.lock = threading.Lock()
         self.processed = 0
+        """Messages on the execution keys handled in the current stream (voting counts what it emits)."""
         self.pending: list[messages.Ack] = []
         self.learned = self.recognitions = 0
+        self.cue_seq = 0
+        """TaskRecognition seq: numbered within the stream, so a stream played again numbers alike."""
+        self.stored = sum(map(len, self.demos.values()))
         log.info(
             "memory: %d procedures from %d demonstrations in %s",
             self.memory.n_procedures,
@@ -128,8 +132,18 @@ class MemoryService(Service):
             if isinstance(msg, messages.Execution):
                 events = self.session.execution((msg.object, msg.action), msg.stamp_ns)
             else:
+                if msg.frame_seq < 0:  # a new stream: counting starts afresh, as voting's does
+                    self.processed, self.cue_seq, self.pending = 1, 0, []
                 events = self.session.mark(msg.command, msg.task, msg.stamp_ns)
-            return [out for event in events for out in self._follow(event)]
+            origin = f"{self.current.stream}/{key}#{self.current.seq}" if self.current is not None else None
+            return [out for event in events for out in self._follow(event, origin)]
+
+    def ack_rejected(self, key: str, msg: Any, seq: int | None) -> messages.Ack | None:
+        """A rejected execution or mark was emitted by voting all the same: it counts as processed."""
+        with self.lock:
+            if not key.startswith("ack/"):
+                self.processed += 1
+        return self.ack(key, msg)
 
     def ack(self, key: str, msg: Any) -> messages.Ack | None:
         """Voting's watermark, once every message it had emitted by then was processed here."""
@@ -141,28 +155,33 @@ class MemoryService(Service):
                 return None
             return self.make_ack(frame_seq=done.frame_seq, controls=done.controls)
 
-    def _follow(self, event: Event) -> list[Output]:
+    def _follow(self, event: Event, origin: str | None) -> list[Output]:
         if isinstance(event, Note):
             log.warning("memory: %s", event.text)
             return []
         if isinstance(event, Recognize):
-            rec = self.recognition(event.cue, seq=self.recognitions, stamp_ns=event.stamp_ns, mode=self.mode)
+            rec = self.recognition(event.cue, seq=self.cue_seq, stamp_ns=event.stamp_ns, mode=self.mode)
+            self.cue_seq += 1
             self.recognitions += 1
             return [(keys.TASK_RECOGNIZED, rec)]
-        return [(keys.PROCEDURE_LEARNED, self._learn(event))]
+        if origin is not None and self.store.has_origin(origin):
+            log.info("memory: %r from %s is stored already (its stream was played again)", event.name, origin)
+            return []  # announced when it was stored (the commit comes before the announcement)
+        return [(keys.PROCEDURE_LEARNED, self._learn(event, origin))]
 
-    def _learn(self, demo: Learn) -> messages.ProcedureLearned:
+    def _learn(self, demo: Learn, origin: str | None) -> messages.ProcedureLearned:
         from procmem.persistence.store import Demonstration, procedure_row
 
         before = self.memory.n_procedures
         seqs = [*self.demos.get(demo.name, []), demo.executions]
         j = self.memory.consolidate(seqs, demo.name)
         row = procedure_row(self.memory, j)
-        self.store.record(Demonstration(demo.name, demo.executions, demo.stamp_ns), [row])
+        self.store.record(Demonstration(demo.name, demo.executions, demo.stamp_ns, origin), [row])
         self.demos[demo.name] = seqs
         self.learned += 1
+        self.stored += 1
         return messages.ProcedureLearned(
-            seq=self.learned - 1,
+            seq=self.stored - 1,
             stamp_ns=demo.stamp_ns,
             procedure_id=j,
             name=row.name,

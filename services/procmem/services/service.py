@@ -15,7 +15,7 @@ from collections.abc import Callable
 from typing import Any, ClassVar
 
 from procmem import settings
-from procmem.wire import messages
+from procmem.wire import keys, messages, streams
 from procmem.wire.keys import QosMode, Topic
 
 Output = tuple[Topic, Any]
@@ -39,6 +39,8 @@ class Service:
     """The QoS mode when neither ``--qos`` nor ``$PROCMEM_QOS`` gives one."""
 
     _acks: int = 0
+    current: streams.Tag | None = None
+    """The stream tag of the message being handled (``serve`` sets it; None when untagged)."""
 
     # -- as a process -----------------------------------------------------------------------------
 
@@ -72,12 +74,31 @@ class Service:
             return None
         return self.make_ack(frame_seq=msg.seq)
 
+    def ack_rejected(self, key: str, msg: Any, seq: int | None) -> messages.Ack | None:
+        """Progress after the message on ``key`` was rejected (``msg`` if it decoded, its ``seq`` if
+        readable): by default a frame-indexed input is acknowledged as if handled, so lockstep moves
+        on, and its loss shows in the ack's ``dropped``. Stateful stages override it."""
+        if seq is None or keys.message_on(key) not in FRAME_INDEXED:
+            return None
+        return self.make_ack(frame_seq=seq)
+
+    def drops(self) -> dict[str, int]:
+        """This service's own count of inputs it dropped in the current stream, by reason."""
+        return {}
+
     def make_ack(
         self, *, frame_seq: int, controls: int | None = None, emitted: int | None = None
     ) -> messages.Ack:
         """A numbered Ack from this service."""
         ack = messages.Ack(
-            seq=self._acks, service=self.name, frame_seq=frame_seq, controls=controls, emitted=emitted
+            seq=self._acks,
+            service=self.name,
+            frame_seq=frame_seq,
+            controls=controls,
+            emitted=emitted,
+            stream=None,
+            qos="deterministic",
+            dropped={},
         )
         self._acks += 1
         return ack

@@ -25,7 +25,7 @@ from procmem.adapters.observations import observed_label
 from procmem.core.voting import DEFAULT_MIN_FRAMES, DEFAULT_WINDOW, ExecutionVoter, Segment
 from procmem.errors import ConfigError, SchemaError
 from procmem.services.service import Output, Service
-from procmem.wire import keys, messages
+from procmem.wire import keys, messages, streams
 
 log = logging.getLogger(__name__)
 
@@ -50,6 +50,8 @@ class VotingService(Service):
         self.emitted = 0
         self.executions = 0
         self.dropped: collections.Counter[str] = collections.Counter()
+        self.stream: streams.Tag | None = None
+        """The tag of the current stream's first mark (None for untagged input)."""
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
@@ -73,8 +75,10 @@ class VotingService(Service):
     def handle(self, key: str, msg: messages.Observation | messages.DemoControl) -> list[Output]:
         if isinstance(msg, messages.Observation):
             out = self._observe(msg)
-        else:
+        elif msg.frame_seq >= 0:
             out = self._control(msg)
+        else:
+            return self._new_stream(msg)
         self.emitted += len(out)
         return out
 
@@ -94,14 +98,43 @@ class VotingService(Service):
         return out + self._release(lambda c: c.frame_seq <= self.last_seq)
 
     def _control(self, control: messages.DemoControl) -> list[Output]:
-        if control.frame_seq >= 0:
-            self.held.append(control)
-            return self._release(lambda c: c.frame_seq <= self.last_seq)
-        # a new stream: the frames held marks wait for can no longer come, so all go now, in order
         self.held.append(control)
+        return self._release(lambda c: c.frame_seq <= self.last_seq)
+
+    def _new_stream(self, mark: messages.DemoControl) -> list[Output]:
+        """A mark with frame_seq -1: the frames that held marks wait for can no longer come, so they
+        go now, in order; then every count starts afresh, so executions and acks are numbered within
+        the stream (a replay rewound after a restart plays it again and gets the same numbers)."""
+        before = self._release(lambda c: True) + self._publish(self.voter.flush())
+        if self._replayed(mark):
+            before = []  # the abandoned attempt's unfinished business: the new attempt redoes it
+            self.held.clear()
+        self.last_seq, self.controls, self.executions = -1, 0, 0
+        self.dropped.clear()
+        self.held.append(mark)
         out = self._release(lambda c: True)
-        self.last_seq = -1
-        return out
+        self.emitted = len(out)
+        return before + out
+
+    def _replayed(self, mark: messages.DemoControl) -> bool:
+        """Whether ``mark`` starts another attempt at the stream of the messages before it."""
+        now, before = self.current, self.stream
+        self.stream = now
+        return (
+            now is not None
+            and before is not None
+            and now.stream == before.stream
+            and now.attempt > before.attempt
+        )
+
+    def drops(self) -> dict[str, int]:
+        return dict(self.dropped)
+
+    def ack_rejected(self, key: str, msg: Any, seq: int | None) -> messages.Ack:
+        """A rejected observation counts as seen (its frame is missing for the vote)."""
+        if key == keys.OBSERVATION.suffix and seq is not None:
+            self.last_seq = max(self.last_seq, seq)
+        return self.ack(key, msg)
 
     def finish(self) -> list[Output]:
         """The end of the input (a recording played to its last frame): the open execution is

@@ -113,6 +113,16 @@ def decode(payload: bytes, encoding: str | None = None, expected: type[Any] | No
     return _checker(cls)(body, name)
 
 
+def peek_seq(payload: bytes) -> int | None:
+    """The ``seq`` field of a payload that may not decode (to acknowledge a rejected message)."""
+    try:
+        body = msgpack.unpackb(payload, raw=False)
+    except Exception:  # garbage: there is no seq to read
+        return None
+    seq = body.get("seq") if isinstance(body, dict) else None
+    return seq if isinstance(seq, int) and not isinstance(seq, bool) and seq >= 0 else None
+
+
 _CHECKERS: dict[type[Any], Check] = {}
 
 
@@ -166,6 +176,16 @@ def _check_for(tp: Any, constraints: Constraints) -> Check:
             return [item(x, f"{where}[{i}]") for i, x in enumerate(v)]
 
         return check_list
+    if origin is dict:
+        _, value_tp = typing.get_args(tp)
+        value = _check_for(value_tp, constraints.get("additionalProperties", {}))
+
+        def check_map(v: Any, where: str) -> dict[str, Any]:
+            if not isinstance(v, dict) or not all(isinstance(k, str) for k in v):
+                raise SchemaError(where, f"expected a map of strings, got {type(v).__name__}", "wrong_type")
+            return {k: value(x, f"{where}.{k}") for k, x in v.items()}
+
+        return check_map
     if origin is Literal:
         allowed = typing.get_args(tp)
 

@@ -16,7 +16,7 @@ from typing import Any, Literal
 from procmem.wire import messages
 
 QosClass = Literal["stream", "lossless"]
-QosMode = Literal["live", "deterministic"]
+QosMode = messages.QosMode
 
 ROOT = "procmem"
 DEFAULT_NAMESPACE = "default"

@@ -23,6 +23,7 @@ HypothesesStatus = Literal["ok", "no_plane", "no_depth", "size_mismatch"]
 DemoCommand = Literal["start", "end", "reset"]
 RecallMode = Literal["seed", "ordered", "prefix"]
 """``procmem.core.emart.Mode`` on the wire (a test checks they agree)."""
+QosMode = Literal["live", "deterministic"]
 
 
 Invariant = tuple[str, Callable[[Any], bool]]
@@ -327,13 +328,23 @@ class Ack:
     """Progress of a service, for lockstep replay: all work caused by frames <= frame_seq is done."""
 
     SCHEMA: ClassVar[str] = "Ack"
-    MAJOR: ClassVar[int] = 1
+    MAJOR: ClassVar[int] = 2
+    """2 added ``stream``, ``qos`` and ``dropped``: progress is relative to a stream, losses are reported."""
 
     seq: int = doc("ack sequence number of this service", minimum=0)
     service: str = doc("service name")
-    frame_seq: int = doc("frame watermark, -1 before the first frame", minimum=-1)
-    controls: int | None = doc("DemoControl messages handled so far, null if the service takes none")
-    emitted: int | None = doc("messages published on the execution keys so far (voting only)")
+    frame_seq: int = doc("frame watermark in the stream, -1 before its first frame", minimum=-1)
+    controls: int | None = doc("DemoControl messages handled in the stream, null if the service takes none")
+    emitted: int | None = doc("messages published on the execution keys in the stream (voting only)")
+    stream: str | None = doc(
+        "the stream and attempt this ack speaks of (`<stream>@<attempt>`), null if untagged"
+    )
+    qos: QosMode = doc("the service's QoS mode (live services keep every message of a lossless stream)")
+    dropped: dict[str, int] = doc(
+        "inputs of this stream not handled, by reason (`qos`: a live ring overflowed; "
+        "`rejected:<kind>`: failed validation or handling; others are the service's own)",
+        additionalProperties={"minimum": 1},
+    )
 
 
 TOP_LEVEL: tuple[type[Any], ...] = (

@@ -72,9 +72,10 @@ def _constrain(prop: dict[str, Any], constraints: dict[str, Any]) -> None:
     """Put a field's constraints on its schema: on the value, not on the null of a nullable field;
     ``items`` merged into the item schema; a bytes length also as its base64 text length."""
     target = prop["anyOf"][0] if "anyOf" in prop else prop
-    items = constraints.pop("items", None)
-    if items is not None:
-        _constrain(target["items"], dict(items))
+    for nested in ("items", "additionalProperties"):
+        inner = constraints.pop(nested, None)
+        if inner is not None:
+            _constrain(target[nested], dict(inner))
     if "x-size" in constraints:
         target["minLength"] = target["maxLength"] = 4 * -(-constraints["x-size"] // 3)
     target.update(constraints)
@@ -94,6 +95,9 @@ def _type(tp: Any, defs: dict[str, Any]) -> dict[str, Any]:
     if origin is list:
         (item,) = typing.get_args(tp)
         return {"type": "array", "items": _type(item, defs)}
+    if origin is dict:
+        _, value = typing.get_args(tp)
+        return {"type": "object", "additionalProperties": _type(value, defs)}
     if origin is Literal:
         return {"enum": list(typing.get_args(tp))}
     simple = {int: "integer", float: "number", str: "string", bool: "boolean"}
