@@ -48,7 +48,7 @@ services:
     healthcheck:
       <<: *healthcheck
       test: [CMD, procmem, health, router]
-    restart: on-failure:3
+    restart: on-failure
     stop_grace_period: 5s
     x-procmem:
       command: [procmem, run, router, --listen, "${PROCMEM_PROTOCOL:-tcp}/127.0.0.1:${PROCMEM_PORT:-7447}"]

@@ -106,6 +106,9 @@ EXAMPLES: dict[type, Any] = {
         procedures=1, executions=4, objects=["bottle"], actions=["grasp"], learned=1, recognitions=0
     ),
     m.ReplyError: m.ReplyError(error="unknown procedure 7"),
+    m.MissingFrames: m.MissingFrames(
+        seq=0, stamp_ns=9, task="pour-bottle", frames=21, longest_gap_s=2.2, max_gap_s=0.25
+    ),
     m.Ack: m.Ack(
         seq=0,
         service="voting",

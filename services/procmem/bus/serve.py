@@ -24,7 +24,7 @@ from typing import Any
 from procmem import runtime
 from procmem.bus.session import Bus, Inbox, OnQuery
 from procmem.errors import ProcmemError, SchemaError
-from procmem.services.service import Service
+from procmem.services.service import Output, Service
 from procmem.settings import BusConfig
 from procmem.wire import codec, keys
 from procmem.wire.messages import Ack, ReplyError
@@ -182,16 +182,10 @@ def _loop(
         if (tag.run if tag is not None else None) != run:
             run = tag.run if tag is not None else None
             dropped.clear()
-        msg = None
         service.current = tag
-        try:
-            msg = codec.decode(payload, encoding, keys.message_on(suffix))
-            outputs = service.handle(suffix, msg)
-            ack = service.ack(suffix, msg)
-        except Exception as exc:  # one message never stops a service: count it, ack it, go on
-            kind = rejections.add(key, exc, codec.peek_seq(payload))
+        outputs, ack, kind = handle_payload(service, suffix, payload, encoding, rejections)
+        if kind is not None:
             dropped[f"rejected:{kind}"] += 1
-            outputs, ack = [], _rejected_ack(service, suffix, msg, payload)
         for topic, out in outputs:
             bus.publish(topic, out, tag.of(getattr(out, "seq", None)) if tag is not None else None)
         if ack is not None:
@@ -212,6 +206,21 @@ def _loop(
         inbox.dropped.total(),
         stale,
     )
+
+
+def handle_payload(
+    service: Service, suffix: str, payload: bytes, encoding: str, rejections: Rejections
+) -> tuple[list[Output], Ack | None, str | None]:
+    """One input, as ``serve`` takes it: decoded as its key's type, handled, acknowledged. Any
+    exception is a rejection (counted, first of each kind logged; its kind returned third), and a
+    rejected message is still acknowledged where its seq can be read. Never raises."""
+    msg = None
+    try:
+        msg = codec.decode(payload, encoding, keys.message_on(suffix))
+        return service.handle(suffix, msg), service.ack(suffix, msg), None
+    except Exception as exc:  # one message never stops a service: count it, ack it, go on
+        kind = rejections.add(f"{suffix}", exc, codec.peek_seq(payload))
+        return [], _rejected_ack(service, suffix, msg, payload), kind
 
 
 def _rejected_ack(service: Service, suffix: str, msg: Any, payload: bytes) -> Ack | None:

@@ -22,6 +22,7 @@ the store are opened inside ``main``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import threading
 from pathlib import Path
@@ -57,7 +58,7 @@ class MemoryService(Service):
 
     name = "memory"
     inputs = (keys.EXECUTION_STREAM, keys.ack_suffix("voting"))
-    outputs = (keys.TASK_RECOGNIZED, keys.PROCEDURE_LEARNED)
+    outputs = (keys.TASK_RECOGNIZED, keys.PROCEDURE_LEARNED, keys.PROCEDURE_REFUSED)
     queryable = "memory/**"
 
     def __init__(
@@ -83,6 +84,9 @@ class MemoryService(Service):
         self.cue_seq = 0
         """TaskRecognition seq: numbered within the stream, so a stream played again numbers alike."""
         self.stored = sum(map(len, self.demos.values()))
+        self.missing: messages.MissingFrames | None = None
+        """Voting's report that the open demonstration missed frames: it is not learned."""
+        self.refused = 0
         log.info(
             "memory: %d procedures from %d demonstrations in %s",
             self.memory.n_procedures,
@@ -123,17 +127,24 @@ class MemoryService(Service):
 
     # -- messages -------------------------------------------------------------------------------
 
-    def handle(self, key: str, msg: messages.Execution | messages.DemoControl | messages.Ack) -> list[Output]:
+    def handle(
+        self, key: str, msg: messages.Execution | messages.DemoControl | messages.MissingFrames | messages.Ack
+    ) -> list[Output]:
         with self.lock:
             if isinstance(msg, messages.Ack):
                 self.pending.append(msg)
                 return []
             self.processed += 1
+            if isinstance(msg, messages.MissingFrames):
+                self.missing = msg
+                return []
             if isinstance(msg, messages.Execution):
                 events = self.session.execution((msg.object, msg.action), msg.stamp_ns)
             else:
                 if msg.frame_seq < 0:  # a new stream: counting starts afresh, as voting's does
-                    self.processed, self.cue_seq, self.pending = 1, 0, []
+                    self.processed, self.cue_seq, self.refused, self.pending = 1, 0, 0, []
+                if msg.command != "end":
+                    self.missing = None
                 events = self.session.mark(msg.command, msg.task, msg.stamp_ns)
             origin = f"{self.current.stream}/{key}#{self.current.seq}" if self.current is not None else None
             return [out for event in events for out in self._follow(event, origin)]
@@ -164,10 +175,27 @@ class MemoryService(Service):
             self.cue_seq += 1
             self.recognitions += 1
             return [(keys.TASK_RECOGNIZED, rec)]
+        if self.missing is not None:
+            return [(keys.PROCEDURE_REFUSED, self._refuse(event))]
         if origin is not None and self.store.has_origin(origin):
             log.info("memory: %r from %s is stored already (its stream was played again)", event.name, origin)
             return []  # announced when it was stored (the commit comes before the announcement)
         return [(keys.PROCEDURE_LEARNED, self._learn(event, origin))]
+
+    def _refuse(self, demo: Learn) -> messages.MissingFrames:
+        """Nothing is learned from data that did not arrive: say so in the log and on the bus."""
+        assert self.missing is not None
+        report = dataclasses.replace(self.missing, seq=self.refused, stamp_ns=demo.stamp_ns, task=demo.name)
+        self.missing = None
+        self.refused += 1
+        log.warning(
+            "memory: demonstration %r not learned: %d frames missing (longest gap %.2f s > %.2f s)",
+            demo.name,
+            report.frames,
+            report.longest_gap_s,
+            report.max_gap_s,
+        )
+        return report
 
     def _learn(self, demo: Learn, origin: str | None) -> messages.ProcedureLearned:
         from procmem.persistence.store import Demonstration, procedure_row

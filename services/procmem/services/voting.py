@@ -22,6 +22,7 @@ from collections.abc import Callable
 from typing import Any
 
 from procmem.adapters.observations import observed_label
+from procmem.core.gaps import DEFAULT_MAX_GAP_S, GapTracker
 from procmem.core.voting import DEFAULT_MIN_FRAMES, DEFAULT_WINDOW, ExecutionVoter, Segment
 from procmem.errors import ConfigError, SchemaError
 from procmem.services.service import Output, Service
@@ -35,9 +36,17 @@ class VotingService(Service):
 
     name = "voting"
     inputs = (keys.OBSERVATION.suffix, keys.DEMO_CONTROL.suffix)
-    outputs = (keys.EXECUTION, keys.EXECUTION_DEMO)
+    outputs = (keys.EXECUTION, keys.EXECUTION_DEMO, keys.EXECUTION_GAPS)
 
-    def __init__(self, *, window: int = DEFAULT_WINDOW, min_frames: int = DEFAULT_MIN_FRAMES) -> None:
+    def __init__(
+        self,
+        *,
+        window: int = DEFAULT_WINDOW,
+        min_frames: int = DEFAULT_MIN_FRAMES,
+        max_gap_s: float = DEFAULT_MAX_GAP_S,
+    ) -> None:
+        if not max_gap_s >= 0:
+            raise ConfigError("--max-gap-s", max_gap_s, "must be >= 0")
         if window < 1:
             raise ConfigError("--window", window, "must be >= 1")
         if min_frames < 1:
@@ -50,6 +59,10 @@ class VotingService(Service):
         self.emitted = 0
         self.executions = 0
         self.dropped: collections.Counter[str] = collections.Counter()
+        self.gaps = GapTracker(max_gap_s)
+        self.in_demo = False
+        self.reports = 0
+        """MissingFrames published in the stream."""
         self.stream: streams.Tag | None = None
         """The tag of the current stream's first mark (None for untagged input)."""
 
@@ -67,10 +80,17 @@ class VotingService(Service):
             default=DEFAULT_MIN_FRAMES,
             help=f"shortest execution, frames; shorter runs are noise (default {DEFAULT_MIN_FRAMES})",
         )
+        parser.add_argument(
+            "--max-gap-s",
+            type=float,
+            default=DEFAULT_MAX_GAP_S,
+            help="longest stretch without frames a demonstration may have, seconds from the stamps; "
+            f"longer gaps are reported and the memory does not learn it (default {DEFAULT_MAX_GAP_S})",
+        )
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> VotingService:
-        return cls(window=args.window, min_frames=args.min_frames)
+        return cls(window=args.window, min_frames=args.min_frames, max_gap_s=args.max_gap_s)
 
     def handle(self, key: str, msg: messages.Observation | messages.DemoControl) -> list[Output]:
         if isinstance(msg, messages.Observation):
@@ -90,6 +110,8 @@ class VotingService(Service):
             self._drop("repeated" if obs.seq == self.last_seq else "out_of_order", obs.seq)
             return []
         out = self._release(lambda c: c.frame_seq < obs.seq)  # marks before a frame that never came
+        if self.in_demo:
+            self.gaps.observe(obs.seq, obs.stamp_ns)
         try:
             out += self._publish(self.voter.push(obs.seq, obs.stamp_ns, observed_label(obs)))
         except SchemaError as exc:  # seen but unusable: a missing frame for the vote, not for the marks
@@ -109,7 +131,7 @@ class VotingService(Service):
         if self._replayed(mark):
             before = []  # the abandoned attempt's unfinished business: the new attempt redoes it
             self.held.clear()
-        self.last_seq, self.controls, self.executions = -1, 0, 0
+        self.last_seq, self.controls, self.executions, self.reports = -1, 0, 0, 0
         self.dropped.clear()
         self.held.append(mark)
         out = self._release(lambda c: True)
@@ -148,9 +170,33 @@ class VotingService(Service):
         out: list[Output] = []
         while self.held and ready(self.held[0]):
             out += self._publish(self.voter.flush())
-            out.append((keys.EXECUTION_DEMO, self.held.popleft()))
+            mark = self.held.popleft()
+            if mark.command == "end" and self.in_demo and self.gaps.missing:
+                out.append((keys.EXECUTION_GAPS, self._missing(mark)))
+            self.in_demo = mark.command == "start"
+            self.gaps.reset()
+            out.append((keys.EXECUTION_DEMO, mark))
             self.controls += 1
         return out
+
+    def _missing(self, end: messages.DemoControl) -> messages.MissingFrames:
+        report = messages.MissingFrames(
+            seq=self.reports,
+            stamp_ns=end.stamp_ns,
+            task=end.task,
+            frames=self.gaps.missing,
+            longest_gap_s=self.gaps.longest_s,
+            max_gap_s=self.gaps.max_gap_s,
+        )
+        self.reports += 1
+        log.warning(
+            "voting: demonstration %r missed %d frames (longest gap %.2f s > %.2f s)",
+            end.task,
+            report.frames,
+            report.longest_gap_s,
+            report.max_gap_s,
+        )
+        return report
 
     def _publish(self, segments: list[Segment]) -> list[Output]:
         out: list[Output] = []

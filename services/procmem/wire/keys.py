@@ -69,11 +69,28 @@ EXECUTION_DEMO = Topic(
     ("memory",),
     "demonstration marks, in order with the executions",
 )
+EXECUTION_GAPS = Topic(
+    "execution/gaps",
+    messages.MissingFrames,
+    "lossless",
+    "voting",
+    ("memory",),
+    "a demonstration missed frames (before its end mark)",
+)
 TASK_RECOGNIZED = Topic(
     "task/recognized", messages.TaskRecognition, "lossless", "memory", ("apps",), "recognised task"
 )
 PROCEDURE_LEARNED = Topic(
     "procedure/learned", messages.ProcedureLearned, "lossless", "memory", ("apps",), "learned procedures"
+)
+
+PROCEDURE_REFUSED = Topic(
+    "procedure/refused",
+    messages.MissingFrames,
+    "lossless",
+    "memory",
+    ("apps",),
+    "demonstrations not learned (frames missing)",
 )
 
 TOPICS: tuple[Topic, ...] = (
@@ -84,8 +101,10 @@ TOPICS: tuple[Topic, ...] = (
     OBSERVATION,
     EXECUTION,
     EXECUTION_DEMO,
+    EXECUTION_GAPS,
     TASK_RECOGNIZED,
     PROCEDURE_LEARNED,
+    PROCEDURE_REFUSED,
 )
 
 EXECUTION_STREAM = "execution/**"

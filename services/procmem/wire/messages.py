@@ -276,6 +276,22 @@ class ProcedureLearned:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class MissingFrames:
+    """A demonstration missed frames beyond the tolerance: voting says so before its end mark, and
+    the memory, which does not learn it, says so again as its answer to that end."""
+
+    SCHEMA: ClassVar[str] = "MissingFrames"
+    MAJOR: ClassVar[int] = 1
+
+    seq: int = doc("sequence number of this report in the stream", minimum=0)
+    stamp_ns: int = doc("stamp of the demonstration's end mark", minimum=0)
+    task: str = doc("the demonstration's task (the procedure it would have taught)")
+    frames: int = doc("frames missing in gaps longer than the tolerance", minimum=1)
+    longest_gap_s: float = doc("the longest gap, seconds, from the stamps on either side", minimum=0)
+    max_gap_s: float = doc("the tolerance voting applied, seconds", minimum=0)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Procedure:
     """One stored procedure, as the memory queryable returns it."""
 
@@ -356,6 +372,7 @@ TOP_LEVEL: tuple[type[Any], ...] = (
     Execution,
     TaskRecognition,
     ProcedureLearned,
+    MissingFrames,
     Procedure,
     ProcedureList,
     MemoryStats,
