@@ -5,9 +5,14 @@ under ``procmem up`` for 60 s instead of one clear line."""
 from __future__ import annotations
 
 import itertools
+import os
+import subprocess
+
+import pytest
 
 from procmem.core.sim import SimConfig, Simulation
 from procmem.services.sources import SimSource
+from tests.conftest import ROOT, free_port, procmem_cmd
 
 
 def test_a_live_sim_source_keeps_producing_a_seeded_stream_of_demonstrations() -> None:
@@ -22,3 +27,19 @@ def test_a_live_sim_source_keeps_producing_a_seeded_stream_of_demonstrations() -
     frames = [i for i in items if i.kind == "frame"]
     first, second = frames[0].produce(), frames[one].produce()
     assert first.color != second.color  # the next demonstration is a new seed, not a repeat
+
+
+@pytest.mark.slow
+def test_a_bad_source_under_up_is_one_line_and_no_restart(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    env = {
+        **os.environ,
+        "PROCMEM_PORT": str(free_port()),
+        "PROCMEM_SOURCE": "webcam",
+        "PROCMEM_DB": str(tmp_path / "m.sqlite3"),
+        "PROCMEM_LOG": "warning",
+    }
+    done = subprocess.run(procmem_cmd("up"), cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode != 0
+    capture = [line for line in done.stdout.splitlines() if line.startswith("capture")]
+    assert sum("invalid --source 'webcam'" in line for line in capture) == 1, done.stdout  # one line, once
+    assert "capture exited with code 2" in capture and not any("restart" in line for line in capture), capture

@@ -390,7 +390,10 @@ def test_voting_and_memory_processes_learn_and_recognise_with_chained_acks(route
         ("pour-bottle", [list(p) for p in pour[1:]]),
         ("pour-bottle", [list(p) for p in pour[2:]]),
     ]
-    assert (acks[-1].frame_seq, acks[-1].controls) == (len(cue_labels) - 1, 1)  # counted within the cue stream
+    assert (acks[-1].frame_seq, acks[-1].controls) == (
+        len(cue_labels) - 1,
+        1,
+    )  # counted within the cue stream
 
 
 def test_the_memory_process_takes_tuned_params(router, bus_cfg, tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -438,3 +441,33 @@ def test_the_memory_process_takes_tuned_params(router, bus_cfg, tmp_path) -> Non
         proc.terminate()
         _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err
+
+
+def test_a_damaged_database_stops_memory_with_one_line_and_up_does_not_restart_it(tmp_path: Path) -> None:
+    """Issue 13, failure 6: the start-up error printed twice and ``procmem up`` crash-restarted
+    memory for 60 s; a 0-byte file was silently re-initialised."""
+    import os
+
+    from tests.conftest import ROOT, free_port
+
+    db = tmp_path / "empty.sqlite3"
+    db.write_bytes(b"")
+    done = subprocess.run(
+        procmem_cmd("run", "memory", "--db", str(db), "-e", "tcp/127.0.0.1:9"),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 2
+    assert done.stderr.splitlines() == [
+        f"procmem: error: {db}: empty file, not a procmem memory database (remove it to start a new memory)"
+    ]
+    env = {**os.environ, "PROCMEM_PORT": str(free_port()), "PROCMEM_DB": str(db), "PROCMEM_LOG": "warning"}
+    up = subprocess.run(
+        procmem_cmd("up", "memory"), cwd=ROOT, env=env, capture_output=True, text=True, timeout=120
+    )
+    assert up.returncode != 0
+    memory_lines = [line for line in up.stdout.splitlines() if line.startswith("memory")]
+    assert sum("empty file" in line for line in memory_lines) == 1, up.stdout
+    assert not any("restart" in line for line in memory_lines), up.stdout
+    assert db.read_bytes() == b""
