@@ -45,19 +45,24 @@ class Rewind(Exception):
     """A service restarted (or the run went silent): play the file again from its start."""
 
 
-def terminal_service(bus: Bus, ack_from: str | None) -> str:
-    """The service whose acks gate the replay: ``ack_from``, or the most downstream alive one."""
-    alive = bus.alive_services()
+def terminal_service(bus: Bus, ack_from: str | None, wait_s: float = 0.0) -> str:
+    """The service whose acks gate the replay: ``ack_from``, or the most downstream alive one.
+
+    Waits up to ``wait_s`` for one to be alive (a router restarting, a link coming back)."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        alive = bus.alive_services()
+        wanted = (ack_from,) if ack_from is not None else keys.downstream_first()
+        found = next((name for name in wanted if name in alive), None)
+        if found is not None:
+            return found
+        if time.monotonic() >= deadline:
+            break
     if ack_from is not None:
-        if ack_from not in alive:
-            raise TransportError(
-                f"lockstep: --ack-from {ack_from} is not alive in namespace {bus.cfg.namespace} "
-                f"(alive: {', '.join(sorted(alive)) or 'none'})"
-            )
-        return ack_from
-    for name in keys.downstream_first():
-        if name in alive:
-            return name
+        raise TransportError(
+            f"lockstep: --ack-from {ack_from} is not alive in namespace {bus.cfg.namespace} "
+            f"(alive: {', '.join(sorted(alive)) or 'none'})"
+        )
     raise TransportError(
         f"lockstep: none of {', '.join(keys.downstream_first())} is alive in namespace "
         f"{bus.cfg.namespace}; start the pipeline first or pass --ack-from SERVICE"

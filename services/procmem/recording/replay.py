@@ -18,7 +18,7 @@ from pathlib import Path
 
 from procmem.bus import Bus
 from procmem.errors import ConfigError, RecordingError, TransportError
-from procmem.recording.lockstep import REWINDS, AckGate, Rewind, Stopped, terminal_service
+from procmem.recording.lockstep import RESEND_S, REWINDS, AckGate, Rewind, Stopped, terminal_service
 from procmem.recording.reader import Recording, open_recording
 from procmem.runtime import SYSTEM_CLOCK, Clock
 from procmem.wire import keys, streams
@@ -148,7 +148,7 @@ def replay(
     stats = ReplayStats()
     gate = None
     if options.lockstep:
-        stats.terminal = terminal_service(bus, options.ack_from)
+        stats.terminal = terminal_service(bus, options.ack_from, min(RESEND_S, options.stall_timeout_s))
         gate = AckGate(bus, stats.terminal, options.stall_timeout_s, stop)
     began = clock.monotonic_ns()
     session = secrets.token_hex(4)
