@@ -14,23 +14,9 @@ import threading
 from pathlib import Path
 
 from procmem.bus import Bus, BusConfig
-from procmem.wire import keys, messages
+from procmem.wire import keys
 from tests.conftest import ROOT, free_port, procmem_cmd, wait_port
-
-
-def execution(seq: int) -> messages.Execution:
-    return messages.Execution(
-        seq=seq,
-        stamp_ns=seq,
-        object="bottle",
-        action="grasp",
-        first_seq=seq,
-        last_seq=seq,
-        first_stamp_ns=seq,
-        last_stamp_ns=seq,
-        frames=1,
-        vote_share=1.0,
-    )
+from tests.services.test_memory import execution
 
 
 def test_procmem_port_and_connect_reach_every_command_and_the_examples(tmp_path: Path) -> None:
@@ -65,7 +51,7 @@ def test_procmem_port_and_connect_reach_every_command_and_the_examples(tmp_path:
             for seq in range(600):
                 if watch.poll() is not None and not printed.empty():
                     break
-                bus.publish(keys.EXECUTION, execution(seq))
+                bus.publish(keys.EXECUTION, execution(seq, ("bottle", "grasp")))
                 with contextlib.suppress(subprocess.TimeoutExpired):
                     watch.wait(0.1)
         assert watch.returncode == 0 and watch.stdout is not None

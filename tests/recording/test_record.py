@@ -24,6 +24,10 @@ pytestmark = pytest.mark.slow  # every test here starts processes or runs for se
 
 ENV = {**os.environ, "PROCMEM_LOG": "warning"}
 
+ACK = m.Ack(
+    seq=0, service="x", frame_seq=0, controls=None, emitted=None, stream=None, qos="deterministic", dropped={}
+)
+
 
 @contextmanager
 def recorder(router: Router, path: Path, *extra: str) -> Iterator[subprocess.Popen[str]]:
@@ -72,16 +76,7 @@ def test_record_then_replay_is_byte_exact_per_key(router: Router, tmp_path: Path
         bus.put(bus.key("raw"), b"not procmem", "text/plain")
         bus.publish_to(
             bus.key("ack/someone"),
-            m.Ack(
-                seq=0,
-                service="x",
-                frame_seq=0,
-                controls=None,
-                emitted=None,
-                stream=None,
-                qos="deterministic",
-                dropped={},
-            ),
+            ACK,
         )
         # the recorder flushes every 0.5 s, so its file becomes readable while it runs
         assert wait_for(lambda: len(readable(path)) == len(sent), 15.0)
@@ -145,16 +140,7 @@ def test_duration_ends_the_recording_with_a_finished_file(router: Router, tmp_pa
 def test_keys_select_what_is_recorded_even_acks(router: Router, tmp_path: Path) -> None:
     path = tmp_path / "keys.mcap"
     cfg = BusConfig(connect=(router.endpoint,), namespace="test")
-    ack = m.Ack(
-        seq=0,
-        service="x",
-        frame_seq=0,
-        controls=None,
-        emitted=None,
-        stream=None,
-        qos="deterministic",
-        dropped={},
-    )
+    ack = ACK
     with recorder(router, path, "--keys", "frame", "--keys", "ack/**") as proc, Bus(cfg, "pub") as bus:
         publish(bus, traffic(3))  # a mark (not selected) and three frames
         bus.publish_to(bus.key("ack/x"), ack)
