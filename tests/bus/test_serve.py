@@ -35,10 +35,14 @@ def test_a_message_of_the_wrong_type_is_rejected_counted_and_the_service_keeps_s
             bus.subscribe([keys.ack_key(bus_cfg.namespace, "voting")], acks)
             bus.publish(keys.OBSERVATION, MARK)  # a DemoControl where an Observation belongs
             bus.publish(keys.OBSERVATION, OBSERVATION)
-            item = acks.get(timeout=10.0)  # the good one was handled after the bad one: its ack
-            assert item is not None
-            ack = codec.decode(item[1], item[2], expected=messages.Ack)
-            assert ack.seq == 0 and ack.frame_seq == 0  # exactly one message was handled
+            items = [acks.get(timeout=10.0) for _ in range(2)]  # the bad one's ack, then the good one's
+            assert None not in items
+            bad, good = (codec.decode(i[1], i[2], expected=messages.Ack) for i in items if i is not None)
+            assert (bad.frame_seq, bad.dropped) == (
+                -1,
+                {"rejected:wrong_type": 1},
+            )  # a mark's seq is no frame's
+            assert (good.seq, good.frame_seq) == (1, 0)  # the observation was handled, not taken for a repeat
     finally:
         stop.set()
         thread.join(10)

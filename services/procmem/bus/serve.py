@@ -215,18 +215,20 @@ def handle_payload(
     exception is a rejection (counted, first of each kind logged; its kind returned third), and a
     rejected message is still acknowledged where its seq can be read. Never raises."""
     msg = None
+    expected = keys.message_on(suffix)
     try:
-        msg = codec.decode(payload, encoding, keys.message_on(suffix))
+        msg = codec.decode(payload, encoding, expected)
         return service.handle(suffix, msg), service.ack(suffix, msg), None
     except Exception as exc:  # one message never stops a service: count it, ack it, go on
-        kind = rejections.add(f"{suffix}", exc, codec.peek_seq(payload))
-        return [], _rejected_ack(service, suffix, msg, payload), kind
+        seq = codec.peek_seq(payload, expected)
+        kind = rejections.add(suffix, exc, seq)
+        return [], _rejected_ack(service, suffix, msg, seq), kind
 
 
-def _rejected_ack(service: Service, suffix: str, msg: Any, payload: bytes) -> Ack | None:
+def _rejected_ack(service: Service, suffix: str, msg: Any, seq: int | None) -> Ack | None:
     """The ack of a message that was rejected, so lockstep moves on (its seq read leniently)."""
     try:
-        return service.ack_rejected(suffix, msg, codec.peek_seq(payload))
+        return service.ack_rejected(suffix, msg, seq)
     except Exception as exc:  # the service's state is beyond acknowledging: say so once, go on
         log.warning("%s: cannot acknowledge a rejected message on %s: %r", service.name, suffix, exc)
         return None

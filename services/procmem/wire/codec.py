@@ -113,13 +113,19 @@ def decode(payload: bytes, encoding: str | None = None, expected: type[Any] | No
     return _checker(cls)(body, name)
 
 
-def peek_seq(payload: bytes) -> int | None:
-    """The ``seq`` field of a payload that may not decode (to acknowledge a rejected message)."""
+def peek_seq(payload: bytes, expected: type[Any] | None = None) -> int | None:
+    """The ``seq`` field of a payload that may not decode (to acknowledge a rejected message);
+    with ``expected``, only if the payload names that message type (another type's seq means
+    something else)."""
     try:
         body = msgpack.unpackb(payload, raw=False)
     except Exception:  # garbage: there is no seq to read
         return None
-    seq = body.get("seq") if isinstance(body, dict) else None
+    if not isinstance(body, dict):
+        return None
+    if expected is not None and str(body.get(_SCHEMA_KEY, "")).partition("/")[0] != expected.SCHEMA:
+        return None
+    seq = body.get("seq")
     return seq if isinstance(seq, int) and not isinstance(seq, bool) and seq >= 0 else None
 
 
