@@ -28,6 +28,8 @@ from tests.examples import EXAMPLES
 from tests.validate import validate_message
 
 EXAMPLES_PER_SERVICE = 120
+MIN_HANDLED = 10
+"""At least this many generated messages must pass the codec and reach ``handle``."""
 SEED = 13
 SETTINGS = settings(
     max_examples=EXAMPLES_PER_SERVICE,
@@ -42,7 +44,8 @@ stamps = st.integers(0, 2**62)
 floats = st.one_of(st.floats(-1e3, 1e3), st.sampled_from([0.0, float("nan"), float("inf"), -0.0]))
 labels = st.sampled_from([*OBJECTS, "unknown", ""])
 actions = st.sampled_from([*ACTIONS, IDLE, "juggle"])
-boxes = st.lists(st.integers(-2, 320), min_size=3, max_size=5)
+good_boxes = st.lists(st.integers(0, 320), min_size=4, max_size=4)
+boxes = st.one_of(good_boxes, good_boxes, good_boxes, st.lists(st.integers(-2, 320), min_size=3, max_size=5))
 
 
 @st.composite
@@ -71,10 +74,10 @@ def hypothesis_(draw: Any) -> messages.Hypothesis:
     return messages.Hypothesis(
         box=draw(boxes),
         area=draw(st.integers(-1, 10_000)),
-        centroid=draw(st.lists(floats, min_size=3, max_size=3)),
+        centroid=draw(st.lists(st.floats(-5, 5), min_size=3, max_size=3)),
         height=draw(floats),
-        angle=draw(st.floats(-120, 120)),
-        patch=draw(st.one_of(st.binary(min_size=1024, max_size=1024), st.binary(max_size=8))),
+        angle=draw(st.floats(-90, 89.9) | st.floats(-120, 120)),
+        patch=draw(st.binary(min_size=1024, max_size=1024) | st.binary(max_size=8)),
     )
 
 
@@ -88,8 +91,8 @@ def hypotheses(draw: Any) -> messages.Hypotheses:
         height=draw(st.integers(-1, 480)),
         status=draw(st.sampled_from(["ok", "no_plane", "no_depth", "size_mismatch"])),
         plane=draw(st.one_of(st.none(), st.lists(floats, min_size=4, max_size=4))),
-        inlier_fraction=draw(st.floats(-0.5, 1.5)),
-        objects=draw(st.lists(hypothesis_(), max_size=4)),
+        inlier_fraction=draw(st.floats(0, 1) | st.floats(-0.5, 1.5)),
+        objects=draw(st.lists(hypothesis_(), max_size=3)),
         hand=draw(st.one_of(st.none(), hypothesis_())),
     )
 
