@@ -12,6 +12,7 @@ import subprocess
 import sys
 import threading
 from pathlib import Path
+from typing import Any
 
 from procmem.bus import Bus, BusConfig
 from procmem.wire import keys
@@ -23,7 +24,9 @@ def test_procmem_port_and_connect_reach_every_command_and_the_examples(tmp_path:
     port = free_port()
     env = {**os.environ, "PROCMEM_PORT": str(port), "PROCMEM_LOG": "warning"}
     env.pop("PROCMEM_CONNECT", None)
-    procs = [subprocess.Popen(procmem_cmd("run", "router"), env=env, stderr=subprocess.DEVNULL)]
+    procs: list[subprocess.Popen[Any]] = [
+        subprocess.Popen(procmem_cmd("run", "router"), env=env, stderr=subprocess.DEVNULL)
+    ]
     try:
         wait_port(port)
         procs.append(subprocess.Popen(procmem_cmd("run", "memory", "--db", str(tmp_path / "m.db")), env=env))
@@ -45,7 +48,9 @@ def test_procmem_port_and_connect_reach_every_command_and_the_examples(tmp_path:
         )
         procs += [watch, app]
         printed: queue.Queue[str] = queue.Queue()
-        threading.Thread(target=lambda: [printed.put(line) for line in app.stdout or ()], daemon=True).start()
+        stdout = app.stdout
+        assert stdout is not None
+        threading.Thread(target=lambda: list(map(printed.put, stdout)), daemon=True).start()
         # publish until both have seen a recognition: neither says when its subscription is in place
         with Bus(BusConfig(connect=(f"tcp/127.0.0.1:{port}",)), "test") as bus:
             for seq in range(600):

@@ -122,9 +122,9 @@ def test_export_import_round_trip_through_the_cli(tmp_path: Path) -> None:
         ("import", str(tmp_path / "bad.json"), "--db", str(dst)),
         ("export", "--db", str(tmp_path / "no")),
     ):
-        done = subprocess.run(procmem_cmd("memory", *args), capture_output=True, text=True)
-        assert done.returncode == 2
-        assert done.stderr.startswith("procmem: error:") and len(done.stderr.strip().splitlines()) == 1
+        failed = subprocess.run(procmem_cmd("memory", *args), capture_output=True, text=True)
+        assert failed.returncode == 2
+        assert failed.stderr.startswith("procmem: error:") and len(failed.stderr.strip().splitlines()) == 1
 
 
 # Issue 13, failure 6: a 0-byte file was silently re-initialised; a bad row or a dropped table gave a

@@ -365,10 +365,10 @@ def test_a_renderer_slower_than_the_rate_drops_frames_instead_of_falling_behind(
     source = SimSource("sort-toys:3", fps=400.0)
     render, rendered = source._render, []
 
-    def slow_render(seq: int) -> Frame:  # a render takes 10 ms, four frame periods at 400 fps
+    def slow_render(sim: Any, seq: int) -> Frame:  # a render takes 10 ms, four frame periods at 400 fps
         clock.advance(0.010)
         rendered.append(seq)
-        return render(seq)
+        return render(sim, seq)
 
     source._render = slow_render  # type: ignore[method-assign]
     out, stats = first_frames(source, 6, clock)

@@ -12,6 +12,7 @@ import pytest
 
 from procmem.core.sim import SimConfig, Simulation
 from procmem.services.sources import SimSource
+from procmem.wire.messages import DemoControl, Frame
 from tests.conftest import ROOT, free_port, procmem_cmd
 
 
@@ -20,13 +21,12 @@ def test_a_live_sim_source_keeps_producing_a_seeded_stream_of_demonstrations() -
     one = len(Simulation(SimConfig(scenario="sort-toys", seed=3, fps=30.0)))
     items = list(itertools.islice(source.items(), 3 * one + 10))
     assert len(items) == 3 * one + 10
-    offsets = [i.offset_ns for i in items]
+    offsets = [i.offset_ns or 0 for i in items]
     assert offsets == sorted(offsets)  # one camera: time only moves on
-    marks = [i.produce() for i in items if i.kind == "control"]
+    marks = [m for i in items if isinstance(m := i.produce(), DemoControl)]
     assert [m.command for m in marks][:6] == ["start", "end"] * 3
-    frames = [i for i in items if i.kind == "frame"]
-    first, second = frames[0].produce(), frames[one].produce()
-    assert first.color != second.color  # the next demonstration is a new seed, not a repeat
+    frames = [m for i in items if i.kind == "frame" and isinstance(m := i.produce(), Frame)]
+    assert frames[0].color != frames[one].color  # the next demonstration is a new seed, not a repeat
 
 
 @pytest.mark.slow

@@ -44,8 +44,12 @@ def control(seq: int, command: str, task: str) -> messages.DemoControl:
     """A mark as voting forwards it: a start or reset opens a stream (frame_seq -1), an end closes it."""
     frame_seq = 0 if command == "end" else -1
     return messages.DemoControl(
-        seq=seq, stamp_ns=5_000 + seq, command=command, task=task, frame_seq=frame_seq
-    )  # type: ignore[arg-type]
+        seq=seq,
+        stamp_ns=5_000 + seq,
+        command=command,  # type: ignore[arg-type]
+        task=task,
+        frame_seq=frame_seq,
+    )
 
 
 def demo(task: str, steps: list[tuple[str, str]], first: int = 0) -> list[tuple[str, Any]]:

@@ -156,7 +156,7 @@ OUT_OF_BOUNDS = [
 @pytest.mark.parametrize(
     ("cls", "path", "value", "kind"),
     OUT_OF_BOUNDS,
-    ids=[f"{c.SCHEMA}.{'.'.join(map(str, p))}={v!r}" for c, p, v, _ in OUT_OF_BOUNDS],
+    ids=[f"{c.__name__}.{'.'.join(map(str, p))}={v!r}" for c, p, v, _ in OUT_OF_BOUNDS],
 )
 def test_values_outside_the_schema_are_rejected(cls: type, path: tuple, value: object, kind: str) -> None:
     body = _body(EXAMPLES[cls])

@@ -11,6 +11,7 @@ Specs: ``sim:SCENARIO[:SEED]``, ``mcap:FILE``, ``tum:DIR``, ``realsense``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -140,17 +141,16 @@ class SimSource:
             for mark in before:
                 yield Item("control", base, _ready(mark))
             for k in range(len(sim)):
-                yield Item("frame", base + k * self._period, _render(sim, k))
+                yield Item("frame", base + k * self._period, functools.partial(self._render, sim, k))
             for mark in after:
                 yield Item("control", last, _ready(mark))
             base = last + self._period
 
+    def _render(self, sim: Any, seq: int) -> Frame:
+        return sim_frame(sim, seq)[0]
+
     def close(self) -> None:
         pass
-
-
-def _render(sim: Any, seq: int) -> Callable[[], Frame]:
-    return lambda: sim_frame(sim, seq)[0]  # type: ignore[no-any-return]
 
 
 class TumSource:
