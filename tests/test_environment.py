@@ -14,12 +14,15 @@ import threading
 from pathlib import Path
 from typing import Any
 
+import pytest
+
 from procmem.bus import Bus, BusConfig
 from procmem.wire import keys
 from tests.conftest import ROOT, free_port, procmem_cmd, wait_port
 from tests.services.test_memory import execution
 
 
+@pytest.mark.slow
 def test_procmem_port_and_connect_reach_every_command_and_the_examples(tmp_path: Path) -> None:
     port = free_port()
     env = {**os.environ, "PROCMEM_PORT": str(port), "PROCMEM_LOG": "warning"}

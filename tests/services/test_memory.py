@@ -447,6 +447,7 @@ def test_the_memory_process_takes_tuned_params(router, bus_cfg, tmp_path) -> Non
     assert proc.returncode == 0, err
 
 
+@pytest.mark.slow
 def test_a_damaged_database_stops_memory_with_one_line_and_up_does_not_restart_it(tmp_path: Path) -> None:
     """Issue 13, failure 6: the start-up error printed twice and ``procmem up`` crash-restarted
     memory for 60 s; a 0-byte file was silently re-initialised."""
