@@ -60,7 +60,7 @@ def write_recording(path: Path, items: list[tuple[str, Any, int]], chunk_size: i
 
 
 class Echo(Service):
-    """Acks every frame (watermark = its seq) and counts marks, like a pipeline's last stage.
+    """Acks every frame (watermark = its seq) and counts the stream's marks, like a pipeline's last stage.
 
     With ``ack_until`` it stops acknowledging frames after that seq, as a stage that died would.
     One subscription covers both keys: Zenoh runs each subscription's callbacks on its own
@@ -82,9 +82,9 @@ class Echo(Service):
         if key not in self.taken:
             return []
         if isinstance(msg, m.DemoControl):
+            if msg.frame_seq == -1:  # a new stream: its counts start afresh, as the pipeline's do
+                self.watermark, self.controls = -1, 0
             self.controls += 1
-            if msg.frame_seq == -1:
-                self.watermark = -1
         self.received.append((key, msg.seq))
         return []
 

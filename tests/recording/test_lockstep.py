@@ -34,7 +34,7 @@ def test_lockstep_delivers_every_message_in_order_run_after_run(
             stats = replay(bus, paths, options)
             runs.append(list(echo.received))
         assert stats.frames == 42 and stats.controls == 8 and stats.terminal == "echo"
-        assert echo.controls == 8
+        assert echo.controls == 4  # the last stream's marks (counts restart with each stream)
     assert runs[0] == runs[1] == expected_order(first) + expected_order(second)
 
 

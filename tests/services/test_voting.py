@@ -219,7 +219,7 @@ def test_the_voting_process_over_the_bus_publishes_each_execution_once_in_order(
             acks: list[messages.Ack] = []
             # voting acks every message it handled, after publishing what it caused, and samples
             # reach the inbox in publication order: after the last ack every output is in
-            while len(acks) < len(stream) and (item := inbox.get(timeout=30)) is not None:
+            while len(acks) < len(stream) + 1 and (item := inbox.get(timeout=30)) is not None:
                 key, payload, _ = item
                 validate_payload(payload)
                 msg = codec.decode(payload)

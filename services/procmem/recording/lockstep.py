@@ -114,6 +114,8 @@ class AckGate:
             self._last[ack.service] = ack
             if ack.service == self.service:
                 self._acks += 1
+                if ack.controls is not None:  # it counts marks, whatever the key table says
+                    self.counts_controls = True
             self._cond.notify_all()
 
     def _on_token(self, sample: Any) -> None:
