@@ -25,4 +25,5 @@ with zenoh.open(conf) as session, session.declare_subscriber("procmem/default/ta
     for sample in subscriber:
         task = msgpack.unpackb(sample.payload.to_bytes())
         top = task["candidates"][0]["activation"] if task["candidates"] else None
-        print(task["name"], top and round(top, 4), "next:", task["remaining"], flush=True)
+        known = "known" if task["known"] else "unknown"  # unknown: a task never demonstrated
+        print(task["name"], top and round(top, 4), known, "next:", task["remaining"], flush=True)

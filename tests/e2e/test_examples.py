@@ -119,8 +119,8 @@ def check_examples(teacher: Bus, endpoint: str, *flags: str) -> None:
     finally:
         sub.terminate()
         sub.wait(10)
-    assert got[0].startswith("toast-bread 0.206 next: [['bread', 'move'], ['bread', 'put_down']"), got
-    assert got[1] == "toast-bread 0.4349 next: [['bread', 'put_down'], ['toaster', 'push_down']]\n", got
+    assert got[0].startswith("toast-bread 0.206 known next: [['bread', 'move'], ['bread', 'put_down']"), got
+    assert got[1] == "toast-bread 0.4349 known next: [['bread', 'put_down'], ['toaster', 'push_down']]\n", got
 
     query = subprocess.run(
         example("query_memory.py", endpoint, *flags), capture_output=True, text=True, timeout=60
