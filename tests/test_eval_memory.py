@@ -68,7 +68,7 @@ def write_cc4d(root: Path) -> None:
 
 def run_eval(*args: str) -> dict[str, Any]:
     done = subprocess.run(
-        procmem_cmd("eval", "memory", "--json", *args), capture_output=True, text=True, timeout=120
+        procmem_cmd("eval", "memory", "--json", *args), capture_output=True, text=True, timeout=300
     )
     assert done.returncode == 0, done.stderr
     return dict(json.loads(done.stdout))
@@ -88,7 +88,7 @@ def test_cad120_parser_and_eval(tmp_path: Path) -> None:
         assert report["accuracy"][method] == [1.0] * 5, method
     assert set(report["noise"]) == {"0.1", "0.2"}
     assert {f["fold"] for f in report["folds"]} == {"subject1", "subject3"}
-    assert set(report["folds"][0]["params"]) == {
+    assert set(report["folds"][0]["params"]) - {"readout"} == {
         "episodes",
         "mode",
         "alpha_f3",
@@ -169,7 +169,7 @@ def write_episodes(path: Path, groups: bool = True) -> None:
 
 
 @pytest.mark.slow
-def test_episodes_file_online_and_open_set(tmp_path: Path) -> None:
+def test_episodes_file_nested_and_online(tmp_path: Path) -> None:
     data = tmp_path / "episodes.json"
     write_episodes(data)
     report = run_eval("--dataset", "episodes", "--data", str(data))
@@ -187,6 +187,12 @@ def test_episodes_file_online_and_open_set(tmp_path: Path) -> None:
     assert (out / "memory-online-episodes.png").read_bytes()[:4] == b"\x89PNG"
     curve = online["accuracy"]["memory_tuned"]
     assert curve[0] < 0.5 < 0.8 < curve[-1]  # one episode knows one task; k = 1 stays ambiguous
+
+
+@pytest.mark.slow
+def test_episodes_file_open_set_and_no_groups(tmp_path: Path) -> None:
+    data = tmp_path / "episodes.json"
+    write_episodes(data)
     opened = run_eval("--dataset", "episodes", "--data", str(data), "--open-set")
     assert opened["cues"] == {"unknown": 36, "known": 108}
     assert opened["auroc"]["whole"] == 1.0 and opened["accuracy"]["whole"] == 1.0

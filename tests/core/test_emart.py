@@ -262,6 +262,53 @@ def test_set_params_changes_recall_not_learning() -> None:
     assert ProceduralMemory().set_params(tau=0.2).tau == 0.2  # before learning anything goes
 
 
+def test_readout_per_cue_length() -> None:
+    """``readout[n - 1]`` sets the recall of n-execution cues; longer cues use the memory's own."""
+    ab, ba = [("a", "x"), ("b", "x")], [("b", "x"), ("a", "x")]
+    mem = ProceduralMemory(readout=[{"mode": "ordered"}, {"threshold": 0.4}], threshold=0.99)
+    mem.learn(ab, "ab")
+    mem.learn(ba, "ba")
+    assert mem.recall_params(1)["mode"] == "ordered" and mem.recall_params(2)["mode"] == "seed"
+    assert mem.recall_params(2)["threshold"] == 0.4 and mem.recall_params(7)["threshold"] == 0.99
+    assert mem.predict([[("a", "x")]]) == ["ab"]  # order-aware on one execution
+    assert mem.recognize([("a", "x")], mode="seed")[0].name == "ba"  # mode A: the one ending with a
+    assert mem.predict([ab, ba]) == ["ab", "ba"]
+    half = [("a", "x"), ("c", "x")]  # a label never seen: familiarity 0.5
+    assert mem.familiarity(half) == 0.5 and mem.known(half)  # the threshold of its length
+    mem.set_params(readout=None)  # recall only: allowed after learning
+    assert mem.predict([[("a", "x")]]) == ["ba"] and not mem.known(half)
+    for bad in ([{"tau": 0.2}], [{"mode": "sideways"}], [{"alpha_f3": 0.0}], {"mode": "seed"}):
+        with pytest.raises(ValueError):
+            ProceduralMemory(readout=bad)  # type: ignore[arg-type]
+
+
+def test_alpha_f3_does_not_change_learning_at_full_vigilance() -> None:
+    """At rho_f3 = 1 a sequence resonates only with nodes covering it, of which the smallest wins
+    whatever alpha: so tune may treat alpha_f3 as a recall setting (``readout``)."""
+    rng = np.random.default_rng(0)
+    data = [
+        (
+            [(f"o{rng.integers(3)}", f"a{rng.integers(3)}") for _ in range(rng.integers(1, 6))],
+            f"t{rng.integers(3)}",
+        )
+        for _ in range(60)
+    ]
+    for vote in (None, 3.0):
+        a, b = ProceduralMemory(alpha_f3=0.1, vote=vote), ProceduralMemory(alpha_f3=100.0, vote=vote)
+        for seq, name in data:
+            assert a.learn(seq, name) == b.learn(seq, name)
+        assert np.array_equal(a.f3_.weights_[0], b.f3_.weights_[0]) and a.names_ == b.names_
+
+
+def test_set_params_of_the_f2_recall_vigilance_takes_effect() -> None:
+    mem = ProceduralMemory()
+    mem.learn([("a", "x"), ("b", "y")], "t")
+    assert mem.cue_nodes([("a", "y")]) == [0]  # the nearest stored execution
+    mem.set_params(rho_f2_recall=1.0)
+    assert mem.cue_nodes([("a", "y")]) == []  # only stored executions count (no stale search)
+    assert mem.cue_nodes([("a", "y")], 0.0) == [0]
+
+
 def test_familiarity_and_known() -> None:
     mem = ProceduralMemory(mode="prefix", threshold=0.8)
     mem.learn([("cup", "grasp"), ("cup", "move"), ("cup", "tilt")], "pour")

@@ -54,11 +54,15 @@ def test_order_matters_only_when_the_data_says_so() -> None:
     assert {k: chosen[k] for k in DEFAULTS} == DEFAULTS  # all candidates tie: the simplest wins
     both = plain + order_tasks("g")
     ordered = tune([e.executions for e in both], [e.task for e in both])
-    assert ordered["mode"] != "seed"
-    mem = ProceduralMemory(**ordered)
-    for e in both:
-        mem.learn(e.executions, e.task)
-    assert mem.predict([[("a", "grasp")], [("b", "grasp")]]) == ["ab", "ba"]
+    # only one-execution cues need order here (two are whole sequences): the readout of length 1
+    assert ordered["mode"] == "seed" and ordered["readout"][0]["mode"] != "seed"
+    one = tune([e.executions for e in both], [e.task for e in both], by_length=False)
+    assert one["mode"] != "seed" and "readout" not in one
+    for params in (ordered, one):
+        mem = ProceduralMemory(**params)
+        for e in both:
+            mem.learn(e.executions, e.task)
+        assert mem.predict([[("a", "grasp")], [("b", "grasp")]]) == ["ab", "ba"]
 
 
 @pytest.mark.slow
@@ -71,7 +75,8 @@ def test_nested_tunes_on_the_training_folds_only() -> None:
     assert by_fold["g2"] == tune([e.executions for e in train_g1], [e.task for e in train_g1])
     assert {k: by_fold["g2"][k] for k in DEFAULTS} == DEFAULTS
     everything = tune([e.executions for e in episodes], [e.task for e in episodes])
-    assert everything["mode"] != by_fold["g2"]["mode"]  # what seeing g2 would have chosen
+    one = [ProceduralMemory(**p).recall_params(1)["mode"] for p in (everything, by_fold["g2"])]
+    assert one[0] != one[1] == "seed"  # what seeing g2 would have chosen for one-execution cues
 
 
 @pytest.mark.slow

@@ -3,6 +3,8 @@ the real ``procmem run memory`` process over Zenoh, including SIGKILL and restar
 
 from __future__ import annotations
 
+import argparse
+import json
 import signal
 import subprocess
 import time
@@ -114,6 +116,29 @@ def test_tuned_params_run_the_service(tmp_path: Path) -> None:
         validate_message(r)
     restarted = MemoryService(MemoryStore(tmp_path / "memory.sqlite3"), params=params)
     assert restarted.memory.n_procedures == 2  # the history replays with the same settings
+
+
+def test_the_readout_of_each_cue_length_runs_the_service(tmp_path: Path) -> None:
+    """``readout`` (tune's per cue length): the published mode is the one the cue's length used,
+    a query naming a mode uses it for every length, and ``--recall`` sets one mode for all."""
+    params = {"mode": "seed", "readout": [{"mode": "ordered", "threshold": 0.5}], "threshold": 0.9}
+    service = MemoryService(MemoryStore(tmp_path / "memory.sqlite3"), params=params)
+    feed(service, demo("water-flower", WATER))
+    recs = feed(service, cue(WATER[:2]))
+    assert [r.mode for r in recs] == ["ordered", "seed"]
+    assert service.query("recall", "cue=watering_pot:grasp").mode == "ordered"
+    assert service.query("recall", "cue=watering_pot:grasp;mode=prefix").mode == "prefix"
+    args = argparse.Namespace(
+        db=str(tmp_path / "other.sqlite3"), params=None, recall="prefix", top=5, demo_limit=64
+    )
+    path = tmp_path / "params.json"
+    path.write_text(json.dumps(params))
+    args.params = str(path)
+    forced = MemoryService.from_args(args)
+    assert (
+        forced.memory.readout == [{"threshold": 0.5}] and forced.memory.recall_params(1)["mode"] == "prefix"
+    )
+    forced.close()
 
 
 def test_same_name_demonstrations_are_consolidated_by_voting(service: MemoryService) -> None:
@@ -402,7 +427,6 @@ def test_voting_and_memory_processes_learn_and_recognise_with_chained_acks(route
 
 def test_the_memory_process_takes_tuned_params(router, bus_cfg, tmp_path) -> None:  # type: ignore[no-untyped-def]
     """The README's recipe: settings tuned on episodes, then the service runs with them."""
-    import json
 
     episodes = [
         {"task": name, "executions": [list(p) for p in steps]}
@@ -440,7 +464,10 @@ def test_the_memory_process_takes_tuned_params(router, bus_cfg, tmp_path) -> Non
         with Bus(bus_cfg, "test-memory-params") as bus:
             assert wait_for(lambda: "memory" in bus.alive_services(0.5), 20)
             rec = ask(bus, "recall?cue=watering_pot:grasp")
-            assert (rec.mode, rec.known, rec.candidates) == (params["mode"], False, [])  # nothing learned yet
+            mode = ({"mode": params["mode"]} | (params.get("readout") or [{}])[0])[
+                "mode"
+            ]  # a 1-execution cue
+            assert (rec.mode, rec.known, rec.candidates) == (mode, False, [])  # nothing learned yet
     finally:
         proc.terminate()
         _, err = proc.communicate(timeout=10)

@@ -20,12 +20,13 @@ class Query:
     procedure: str = ""
     """The id asked for, as written (digits)."""
     cue: list[Pair] = field(default_factory=list)
-    mode: messages.RecallMode = "seed"
+    mode: messages.RecallMode | None = "seed"
+    """None: the memory's own recall mode for the cue's length."""
 
 
-def parse_query(path: str, parameters: str, mode: messages.RecallMode) -> Query | messages.ReplyError:
+def parse_query(path: str, parameters: str, mode: messages.RecallMode | None) -> Query | messages.ReplyError:
     """``path`` relative to ``memory/``; ``parameters`` ``k=v`` joined by ``;`` or ``&``; ``mode``
-    is the recall mode when the query names none."""
+    is the recall mode when the query names none (None: the memory's own for the cue's length)."""
     args = dict(p.partition("=")[::2] for p in parameters.replace("&", ";").split(";") if p)
     if path in ("procedures", "stats"):
         return Query(path)  # type: ignore[arg-type]
@@ -39,11 +40,11 @@ def parse_query(path: str, parameters: str, mode: messages.RecallMode) -> Query 
     return messages.ReplyError(error=f"unknown memory query {path!r}: use {QUERIES}")
 
 
-def _recall(args: dict[str, str], default: messages.RecallMode) -> Query | messages.ReplyError:
+def _recall(args: dict[str, str], default: messages.RecallMode | None) -> Query | messages.ReplyError:
     if "cue" not in args:
         return messages.ReplyError(error="recall needs cue=object:action,object:action,...")
     mode = args.get("mode", default)
-    if mode not in MODES:
+    if mode is not None and mode not in MODES:
         return messages.ReplyError(error=f"mode must be one of {', '.join(MODES)}, not {mode!r}")
     cue: list[Pair] = []
     for item in filter(None, args["cue"].split(",")):
@@ -55,15 +56,24 @@ def _recall(args: dict[str, str], default: messages.RecallMode) -> Query | messa
 
 
 def task_recognition(
-    memory: ProceduralMemory, cue: list[Pair], *, seq: int, stamp_ns: int, mode: messages.RecallMode, top: int
+    memory: ProceduralMemory,
+    cue: list[Pair],
+    *,
+    seq: int,
+    stamp_ns: int,
+    mode: messages.RecallMode | None,
+    top: int,
 ) -> messages.TaskRecognition:
-    """Rank the procedures against ``cue``; the best one's full and remaining sequences; known or new."""
+    """Rank the procedures against ``cue``; the best one's full and remaining sequences; known or new.
+
+    ``mode`` None: the memory's own for the cue's length (``ProceduralMemory.recall_params``).
+    """
     found = memory.recognize(cue, mode=mode, top=top)
     best = found[0] if found else None
     return messages.TaskRecognition(
         seq=seq,
         stamp_ns=stamp_ns,
-        mode=mode,
+        mode=mode or memory.recall_params(len(cue))["mode"],
         cue=[list(p) for p in cue],
         candidates=[
             messages.Candidate(

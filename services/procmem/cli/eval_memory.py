@@ -184,17 +184,27 @@ def _shares(text: str) -> list[float]:
 
 
 def _print_folds(folds: list[dict[str, Any]]) -> None:
+    """Each fold's recognition settings (its familiarity thresholds are shown by ``--open-set``)."""
     print(
         f"{'fold':<10} {'train':>5} {'test':>4} {'mode':>8} {'alpha_f3':>8} {'horizon':>7} {'vote':>5} "
-        f"{'rho_f2_recall':>13} {'threshold':>9}"
+        f"{'rho_f2_recall':>13}"
     )
     for f in folds:
         p = f["params"]
-        vote = "-" if p["vote"] is None else f"{p['vote']:g}"
         print(
             f"{f['fold']:<10} {f['train']:>5} {f['test']:>4} {p['mode']:>8} {p['alpha_f3']:>8g} "
-            f"{p['horizon']:>7} {vote:>5} {p['rho_f2_recall']:>13g} {p['threshold']:>9.3f}"
+            f"{p['horizon']:>7} {_value(p['vote']):>5} {p['rho_f2_recall']:>13g}"
         )
+        for n, entry in enumerate(p.get("readout") or [], 1):
+            changes = ", ".join(f"{k} {_value(v)}" for k, v in entry.items() if k != "threshold")
+            if changes:
+                print(f"  cues of {n} execution{'s' if n > 1 else ''}: {changes}")
+    if any(k != "threshold" for f in folds for entry in f["params"].get("readout") or [] for k in entry):
+        print("  (the row's settings for every cue length not listed under it)")
+
+
+def _value(v: Any) -> str:
+    return "-" if v is None else f"{v:.3g}" if isinstance(v, float) else str(v)
 
 
 def _print_accuracy(acc: dict[str, list[float]], ks: list[int]) -> None:

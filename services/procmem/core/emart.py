@@ -27,7 +27,7 @@ longer one it ends like, and every node counts its own name's demonstrations.
 from __future__ import annotations
 
 import inspect
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -39,8 +39,13 @@ from procmem.core.voting import vote_sequences
 Pair = tuple[str, str]
 Mode = Literal["seed", "ordered", "prefix"]
 MODES: tuple[Mode, ...] = ("seed", "ordered", "prefix")
-RECALL_PARAMS = frozenset({"mode", "horizon", "vote", "threshold", "rho_f2_recall", "rho_f3_recall"})
+RECALL_PARAMS = frozenset(
+    {"mode", "horizon", "vote", "threshold", "rho_f2_recall", "rho_f3_recall", "readout"}
+)
 """Parameters that only shape recall: ``set_params`` may change them after learning."""
+READOUT_PARAMS = ("mode", "alpha_f3", "horizon", "vote", "rho_f2_recall", "rho_f3_recall", "threshold")
+"""What one entry of ``readout`` may set for cues of its length (``alpha_f3`` there is the recall
+choice only: at rho_f3 = 1 learning does not depend on it)."""
 EPS = 1e-9
 CACHE = 100_000
 """F2 recall searches kept before the cache is cleared."""
@@ -55,6 +60,20 @@ class RecallCandidate:
     activation: float
     match: float
     remaining: list[Pair]
+
+
+def _check_recall(p: Mapping[str, Any]) -> None:
+    if p["mode"] not in MODES:
+        raise ValueError(f"mode must be one of {', '.join(MODES)}, got {p['mode']!r}")
+    h = p["horizon"]
+    if isinstance(h, bool) or not isinstance(h, int) or h < 0:
+        raise ValueError(f"horizon must be an integer >= 0, got {h!r}")
+    if p["vote"] is not None and not p["vote"] >= 0:
+        raise ValueError(f"vote must be None or >= 0, got {p['vote']!r}")
+    if not 0.0 <= p["threshold"] <= 1.0:
+        raise ValueError(f"threshold must be in [0, 1], got {p['threshold']!r}")
+    if not p["alpha_f3"] > 0:
+        raise ValueError(f"alpha_f3 must be > 0, got {p['alpha_f3']!r}")
 
 
 class ProceduralMemory:
@@ -83,6 +102,7 @@ class ProceduralMemory:
         vote: float | None = None,
         threshold: float = 0.0,
         episodes: bool = False,
+        readout: Sequence[Mapping[str, Any]] | None = None,
         forgetting: bool = False,
         c0: float = 0.5,
         eta: float = 0.5,
@@ -104,6 +124,7 @@ class ProceduralMemory:
         self.vote = vote
         self.threshold = threshold
         self.episodes = episodes
+        self.readout = None if readout is None else [dict(r) for r in readout]
         self.forgetting = forgetting
         self.c0 = c0
         self.eta = eta
@@ -112,14 +133,27 @@ class ProceduralMemory:
         self._init_state()
 
     def _validate(self) -> None:
-        if self.mode not in MODES:
-            raise ValueError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
-        if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 0:
-            raise ValueError(f"horizon must be an integer >= 0, got {self.horizon!r}")
-        if self.vote is not None and not self.vote >= 0:
-            raise ValueError(f"vote must be None or >= 0, got {self.vote!r}")
-        if not 0.0 <= self.threshold <= 1.0:
-            raise ValueError(f"threshold must be in [0, 1], got {self.threshold!r}")
+        _check_recall(self._own())
+        if self.readout is None:
+            return
+        if not isinstance(self.readout, list) or not all(isinstance(r, dict) for r in self.readout):
+            raise ValueError("readout must be a list of dicts of recall parameters, one per cue length")
+        for n, entry in enumerate(self.readout, 1):
+            unknown = set(entry) - set(READOUT_PARAMS)
+            if unknown:
+                raise ValueError(f"readout for {n}-execution cues: unknown parameters {sorted(unknown)}")
+            _check_recall({**self._own(), **entry})
+
+    def _own(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in READOUT_PARAMS}
+
+    def recall_params(self, steps: int) -> dict[str, Any]:
+        """The recall parameters for a cue of ``steps`` executions: ``readout[steps - 1]`` over the
+        memory's own (cues longer than ``readout`` and memories without one use the memory's own)."""
+        own = self._own()
+        if self.readout and 1 <= steps <= len(self.readout):
+            own.update(self.readout[steps - 1])
+        return own
 
     def _init_state(self) -> None:
         self._validate()
@@ -143,8 +177,8 @@ class ProceduralMemory:
         """Each F3 node's name as an index into ``_name_index``: a buffer grown by doubling."""
         self._pairs: dict[tuple[int, int], list[int]] | None = None
         """F2 nodes by (object, action): with rho_f2 = 1 every node keeps its exact code."""
-        self._recall_cache: dict[tuple[int, ...], int] = {}
-        """F2 recall searches by (object, action, excluded nodes...), valid until F2 changes."""
+        self._recall_cache: dict[tuple[float, ...], int] = {}
+        """F2 recall searches by (vigilance, object, action, excluded nodes...), valid until F2 changes."""
 
     # -- sizes ----------------------------------------------------------------------------------
 
@@ -309,11 +343,11 @@ class ProceduralMemory:
 
     # -- recall ---------------------------------------------------------------------------------
 
-    def cue_nodes(self, cue: Iterable[Sequence[str]]) -> list[int]:
-        """The F2 nodes of a cue in recall mode: nearest known execution (rho_f2_recall), no learning.
-
-        An execution with a label never learned matches nothing and is skipped.
+    def cue_nodes(self, cue: Iterable[Sequence[str]], rho: float | None = None) -> list[int]:
+        """The F2 nodes of a cue in recall mode: nearest known execution (vigilance ``rho``, default
+        rho_f2_recall), no learning. An execution with a label never learned matches nothing and is skipped.
         """
+        rho = self.rho_f2_recall if rho is None else rho
         nodes: list[int] = []
         for obj, act in cue:
             o, a = self._label(0, str(obj), False), self._label(1, str(act), False)
@@ -325,21 +359,31 @@ class ProceduralMemory:
                 if j >= 0:
                     nodes.append(j)
                     continue
-            key = (o, a, *nodes)
+            key = (rho, o, a, *nodes)
             j = self._recall_cache.get(key, -2)
             if j == -2:
                 if len(self._recall_cache) > CACHE:
                     self._recall_cache.clear()
-                j = self._recall_cache[key] = self.f2_.search(
-                    self._f1(o, a), rho=self.rho_f2_recall, exclude=nodes
-                )
+                j = self._recall_cache[key] = self.f2_.search(self._f1(o, a), rho=rho, exclude=nodes)
             if j >= 0:
                 nodes.append(j)
         return nodes
 
-    def scores(self, nodes: Sequence[int], mode: Mode | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """T and m of every F3 node for the cue whose F2 nodes are ``nodes`` (vectorised over F3)."""
+    def scores(
+        self,
+        nodes: Sequence[int],
+        mode: Mode | None = None,
+        *,
+        alpha: float | None = None,
+        horizon: int | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """T and m of every F3 node for the cue whose F2 nodes are ``nodes`` (vectorised over F3).
+
+        ``mode``, ``alpha`` (the choice alpha_f3) and ``horizon`` default to the memory's own.
+        """
         mode = mode or self.mode
+        alpha = self.alpha_f3 if alpha is None else alpha
+        horizon = self.horizon if horizon is None else horizon
         n3 = self.n_procedures
         if not nodes or n3 == 0:
             return np.zeros(n3), np.ones(n3)
@@ -348,7 +392,7 @@ class ProceduralMemory:
         w = self._by_execution()[idx]  # (cue steps, procedures), contiguous rows
         if mode == "seed":
             inter = np.minimum(w, yc).sum(axis=0)
-            return inter / (self.alpha_f3 + self.f3_.norms(0)), inter / yc.sum()
+            return inter / (alpha + self.f3_.norms(0)), inter / yc.sum()
         lengths = self.lengths()
         if mode == "prefix":
             n = len(nodes)
@@ -360,12 +404,12 @@ class ProceduralMemory:
             seen = stored & (ahead >= 0)
             aligned = self._gradient(n)[::-1][np.clip(ahead, 0, n - 1)]  # exactly the cue's values
             inter = ((1.0 - np.abs(yc - aligned)) * seen).sum(axis=0)
-            steps = np.minimum(lengths, n + self.horizon)
-            return inter / (self.alpha_f3 + steps), inter / n
+            steps = np.minimum(lengths, n + horizon)
+            return inter / (alpha + steps), inter / n
         yhat = yc * (1.0 - self.tau) ** np.maximum(lengths - len(nodes), 0)
         term = np.minimum(yhat, w) + np.minimum(1.0 - yhat, 1.0 - w)
         inter = (term * (w > EPS)).sum(axis=0)
-        return inter / (self.alpha_f3 + lengths), inter / len(nodes)
+        return inter / (alpha + lengths), inter / len(nodes)
 
     def _by_execution(self) -> np.ndarray:
         """F3 weights transposed (F2 node -> every procedure), cached until the next learning."""
@@ -379,22 +423,33 @@ class ProceduralMemory:
             self._lengths = (self.f3_.weights_[0] > EPS).sum(axis=1).astype(float)
         return self._lengths
 
-    def rank(self, t: np.ndarray, m: np.ndarray, steps: int, top: int | None = None) -> np.ndarray:
-        """F3 nodes with T > 0 and m >= rho_f3_recall, best first (ties: lowest index).
+    def rank(
+        self,
+        t: np.ndarray,
+        m: np.ndarray,
+        steps: int,
+        top: int | None = None,
+        *,
+        vote: float | None | Literal["own"] = "own",
+        rho: float | None = None,
+    ) -> np.ndarray:
+        """F3 nodes with T > 0 and m >= rho (default rho_f3_recall), best first (ties: lowest index).
 
-        ``t``, ``m``: ``scores`` of a cue of ``steps`` executions. Best = highest T; with ``vote``,
-        the nodes of the best-supported name first (then T): each node votes for its name with its
-        demonstrations times (T / T_max) ** (vote * steps), so every execution seen sharpens the
-        vote as it adds evidence (one nearly matching step is a near tie, five are not).
+        ``t``, ``m``: ``scores`` of a cue of ``steps`` executions. Best = highest T; with ``vote``
+        (default the memory's own), the nodes of the best-supported name first (then T): each node
+        votes for its name with its demonstrations times (T / T_max) ** (vote * steps), so every
+        execution seen sharpens the vote as it adds evidence (one nearly matching step is a near tie,
+        five are not).
         """
-        ok = np.flatnonzero((t > 0) & (m >= self.rho_f3_recall))
+        vote = self.vote if vote == "own" else vote
+        ok = np.flatnonzero((t > 0) & (m >= (self.rho_f3_recall if rho is None else rho)))
         key = t[ok]
-        if self.vote is not None and ok.size:
+        if vote is not None and ok.size:
             ids = self._name_ids[: self.n_procedures]
             if self._demos is None:
                 self._demos = np.asarray(self.demonstrations_, dtype=float)
             demos = self._demos
-            weight = demos[ok] * (key / key.max()) ** (self.vote * max(steps, 1))
+            weight = demos[ok] * (key / key.max()) ** (vote * max(steps, 1))
             key = np.bincount(ids[ok], weights=weight)[ids[ok]]
         if top is not None and 0 < top < ok.size:  # keep every node tied with the top-th best
             kth = np.partition(key, ok.size - top)[ok.size - top]
@@ -409,13 +464,25 @@ class ProceduralMemory:
             self._name_ids = np.concatenate([self._name_ids, np.zeros_like(self._name_ids)])
         self._name_ids[j] = self._name_index.setdefault(name, len(self._name_index))
 
+    def _recall(
+        self, cue: Iterable[Sequence[str]], mode: Mode | None, top: int | None
+    ) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Nodes, T, m and the ranked F3 nodes of a cue, with the recall parameters of its length."""
+        pairs = [(str(o), str(a)) for o, a in cue]
+        p = self.recall_params(len(pairs))
+        if mode is not None:
+            p["mode"] = mode
+        nodes = self.cue_nodes(pairs, p["rho_f2_recall"])
+        t, m = self.scores(nodes, p["mode"], alpha=p["alpha_f3"], horizon=p["horizon"])
+        order = self.rank(t, m, len(nodes), top, vote=p["vote"], rho=p["rho_f3_recall"])
+        return nodes, t, m, order, p
+
     def recognize(
         self, cue: Iterable[Sequence[str]], *, mode: Mode | None = None, top: int | None = None
     ) -> list[RecallCandidate]:
-        """Procedures with T > 0 and m >= rho_f3_recall, best first (``rank``)."""
-        nodes = self.cue_nodes(cue)
-        t, m = self.scores(nodes, mode)
-        order = self.rank(t, m, len(nodes), top)
+        """Procedures with T > 0 and m >= rho_f3_recall, best first (``rank``), with the recall
+        parameters of the cue's length (``recall_params``; ``mode`` overrides its mode)."""
+        nodes, t, m, order, _ = self._recall(cue, mode, top)
         return [
             RecallCandidate(
                 procedure_id=int(j),
@@ -431,8 +498,7 @@ class ProceduralMemory:
         """The task recognised from each cue, the best candidate's name (None: no candidate)."""
         names: list[str | None] = []
         for cue in cues:
-            nodes = self.cue_nodes(cue)
-            best = self.rank(*self.scores(nodes), len(nodes), 1)
+            best = self._recall(cue, None, 1)[3]
             names.append(self.names_[best[0]] if best.size else None)
         return names
 
@@ -440,17 +506,17 @@ class ProceduralMemory:
         """How well the memory knows a cue: the best candidate's match m times the share of the
         cue's executions that resonate with a stored one (0 when there is no candidate)."""
         pairs = [(str(o), str(a)) for o, a in cue]
-        nodes = self.cue_nodes(pairs)
-        t, m = self.scores(nodes, mode)
-        best = self.rank(t, m, len(nodes), 1)
+        _, _, m, best, _ = self._recall(pairs, mode, 1)
         if not best.size:
             return 0.0
         return min(float(m[best[0]]), 1.0) * sum(map(self._stored, pairs)) / len(pairs)
 
     def known(self, cue: Iterable[Sequence[str]], *, mode: Mode | None = None) -> bool:
-        """False for a cue that looks like no demonstrated task (familiarity below ``threshold``)."""
-        f = self.familiarity(cue, mode=mode)
-        return f > 0.0 and f >= self.threshold
+        """False for a cue that looks like no demonstrated task (familiarity below the threshold
+        of the cue's length, ``recall_params``)."""
+        pairs = [(str(o), str(a)) for o, a in cue]
+        f = self.familiarity(pairs, mode=mode)
+        return f > 0.0 and f >= self.recall_params(len(pairs))["threshold"]
 
     def _stored(self, pair: Pair) -> bool:
         """Whether an execution resonates with an F2 node at the learning vigilance."""

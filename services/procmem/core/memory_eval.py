@@ -248,7 +248,7 @@ def open_set(episodes: Sequence[Episode]) -> dict[str, Any]:
                 for k in lengths:
                     cue = e.executions[:k] if k else e.executions
                     f = mem.familiarity(cue)
-                    known = f > 0.0 and f >= mem.threshold
+                    known = mem.known(cue)
                     fam[k][unknown].append(f)
                     mine[k][unknown].append(f)
                     right[k][unknown] += (

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from procmem.core.emart import MODES, RECALL_PARAMS, Pair, ProceduralMemory
+from procmem.core.emart import MODES, READOUT_PARAMS, Pair, ProceduralMemory
 
 KS = (1, 2, 3, 4, 5)
 """Cue lengths scored: the first k executions of a sequence (the whole sequence if shorter)."""
@@ -32,6 +32,9 @@ VOTES = (None, 30.0, 10.0, 3.0)
 """Readouts: the single best node, then pooling by name from sharp (30) to broad (3)."""
 F2_RECALL = (0.0, 1.0)
 """A cue execution maps to the nearest stored one (the paper), or counts only if stored exactly."""
+BANDS = ((1,), (2,), (3, 4, 5))
+"""Cue lengths that share one readout (``tune(by_length=True)``); the last band's readout is the
+memory's own, for every longer cue too."""
 NOISE = 0.1
 """Share of the held-out executions replaced by random wrong ones in the second copy of the cues."""
 
@@ -93,12 +96,17 @@ def tune(
     names: Iterable[str],
     *,
     grid: Sequence[dict[str, Any]] | None = None,
+    by_length: bool = True,
 ) -> dict[str, Any]:
     """ProceduralMemory keyword parameters chosen by cross-validation on these sequences only.
 
     ``grid`` replaces ``candidates()`` (same form: dicts of ProceduralMemory parameters, simplest
-    first). The result also holds the ``threshold`` for ``known`` and ``episodes=True``: the folds
-    learn every sequence as its own episode, so ``consolidate`` must too.
+    first). With ``by_length`` the readout is chosen per cue length: the memory's own settings are
+    the best for cues of max(KS) executions (and longer), and ``readout`` holds, for each shorter
+    length, the recall settings best for cues of that length that differ from them (the learning
+    is the same for all: the recall settings of every length are scored on one learned memory).
+    The result also holds the ``threshold`` for ``known`` and ``episodes=True``: the folds learn
+    every sequence as its own episode, so ``consolidate`` must too.
     """
     seqs = [[(str(o), str(a)) for o, a in s] for s in sequences]
     labels = [str(n) for n in names]
@@ -110,10 +118,54 @@ def tune(
     if not options:
         raise ValueError("tune needs at least one candidate setting")
     fold = folds(labels, min(FOLDS, max(collections.Counter(labels).values())))
-    totals = _totals(options, seqs, labels, fold)
-    chosen = {"episodes": True, **options[int(np.argmax(totals))]}  # equal totals: the first, simplest
+    learning = [_learning(c) for c in options]
+    groups = list(dict.fromkeys(learning))  # simplest first
+    best: tuple[float, int, list[int]] = (-1.0, 0, [])
+    for g in groups:
+        members = [i for i, key in enumerate(learning) if key == g]
+        readouts = members if not by_length else [i for i, key in enumerate(learning) if key[:-1] == g[:-1]]
+        right = _correct(options, members[0], readouts, seqs, labels, fold)  # (readouts, lengths)
+        bands = BANDS if by_length else (tuple(range(1, right.shape[1] + 1)),)
+        score = np.stack([right[:, [n - 1 for n in band]].sum(axis=1) for band in bands], axis=1)
+        own = max(members, key=lambda i: (score[readouts.index(i), -1], -i))  # the longest cues
+        per_band = [own] * len(bands)
+        for b in range(len(bands) - 1):
+            if score[readouts.index(own), b] < score[:, b].max():
+                per_band[b] = readouts[int(np.argmax(score[:, b]))]  # the simplest of the best
+        total = sum(score[readouts.index(i), b] for b, i in enumerate(per_band))
+        if total > best[0]:
+            best = (total, own, [i for band, i in zip(bands, per_band, strict=True) for _ in band])
+    _, own, per_length = best
+    chosen = {"episodes": True, **options[own]}
+    mine = {**_DEFAULTS, **chosen}
+    entries = []
+    for i in per_length:
+        theirs = {**_DEFAULTS, **_readout(options[i])}
+        entries.append({k: theirs[k] for k in READOUT_PARAMS if theirs[k] != mine[k]})
+    while entries and not entries[-1]:
+        entries.pop()
+    if entries:
+        chosen["readout"] = entries
     chosen["threshold"] = _threshold(chosen, seqs, labels, fold)
     return chosen
+
+
+_DEFAULTS = ProceduralMemory().get_params()
+
+
+def _readout(c: dict[str, Any]) -> dict[str, Any]:
+    """The recall settings of a candidate (what one ``readout`` entry may hold)."""
+    return {k: v for k, v in c.items() if k in READOUT_PARAMS}
+
+
+def _learning(c: dict[str, Any]) -> tuple[Any, ...]:
+    """What a candidate learns with: its other parameters, and whether names are learned apart
+    (``vote`` set). alpha_f3 only chooses at recall when rho_f3 = 1 (among the nodes a sequence
+    resonates with, the smallest wins whatever alpha), so it is a recall setting then."""
+    free = set(READOUT_PARAMS) | {"readout"}
+    if c.get("rho_f3", _DEFAULTS["rho_f3"]) < 1.0:
+        free.discard("alpha_f3")
+    return (*sorted((k, v) for k, v in c.items() if k not in free), c.get("vote") is not None)
 
 
 def _learn(params: dict[str, Any], seqs: list[list[Pair]], labels: list[str]) -> ProceduralMemory:
@@ -123,20 +175,26 @@ def _learn(params: dict[str, Any], seqs: list[list[Pair]], labels: list[str]) ->
     return mem
 
 
-def _totals(
-    options: list[dict[str, Any]], seqs: list[list[Pair]], labels: list[str], fold: list[int]
+def _correct(
+    options: list[dict[str, Any]],
+    learner: int,
+    readouts: list[int],
+    seqs: list[list[Pair]],
+    labels: list[str],
+    fold: list[int],
 ) -> np.ndarray:
-    """Per candidate, the held-out cues recognised right (each counted as often as KS gives it).
+    """Held-out cues recognised right, per readout candidate and cue length (1..max(KS); each cue
+    counted as often as KS gives it), all on memories learned with ``options[learner]``.
 
-    Candidates that learn alike share one learned memory per fold (``set_params`` changes
-    recall), and those that differ only in ``vote`` share the cues' scores.
+    Readouts that differ only in ``vote`` share the cues' scores.
     """
-    learning: dict[tuple[Any, ...], dict[tuple[Any, ...], list[int]]] = {}
-    for i, c in enumerate(options):
-        learn_key = tuple(sorted((k, v) for k, v in c.items() if k not in RECALL_PARAMS))
-        score_key = tuple(sorted((k, v) for k, v in c.items() if k in RECALL_PARAMS - {"vote", "threshold"}))
-        learning.setdefault((*learn_key, c.get("vote") is None), {}).setdefault(score_key, []).append(i)
-    totals = np.zeros(len(options))
+    by_scores: dict[tuple[Any, ...], list[int]] = {}
+    for r, i in enumerate(readouts):
+        p = {**_DEFAULTS, **options[i]}
+        by_scores.setdefault(
+            (p["mode"], p["alpha_f3"], p["horizon"], p["rho_f2_recall"], p["rho_f3_recall"]), []
+        ).append(r)
+    right = np.zeros((len(readouts), max(KS)))
     for f in range(max(fold) + 1):
         train = [i for i, g in enumerate(fold) if g != f]
         held = [i for i, g in enumerate(fold) if g == f]
@@ -151,18 +209,18 @@ def _totals(
             for seq, name in [*((seqs[i], labels[i]) for i in held), *noisy]
             for cue, n in cues(seq)
         ]
-        for by_scores in learning.values():
-            first = next(iter(by_scores.values()))[0]
-            mem = _learn(options[first], [seqs[i] for i in train], [labels[i] for i in train])
-            for score_key, members in by_scores.items():
-                mem.set_params(**dict(score_key))
-                scored = [(mem.scores(nodes), len(nodes)) for nodes in (mem.cue_nodes(c) for c, _, _ in test)]
-                for i in members:
-                    mem.set_params(vote=options[i].get("vote"))
-                    for ((t, m), steps), (_, n, name) in zip(scored, test, strict=True):
-                        best = mem.rank(t, m, steps, 1)
-                        totals[i] += n * (best.size > 0 and mem.names_[best[0]] == name)
-    return totals
+        mem = _learn(options[learner], [seqs[i] for i in train], [labels[i] for i in train])
+        for (mode, alpha, horizon, rho2, rho3), members in by_scores.items():
+            scored = [
+                (mem.scores(nodes, mode, alpha=alpha, horizon=horizon), len(nodes))
+                for nodes in (mem.cue_nodes(c, rho2) for c, _, _ in test)
+            ]
+            for r in members:
+                vote = options[readouts[r]].get("vote")
+                for ((t, m), steps), (cue, n, name) in zip(scored, test, strict=True):
+                    best = mem.rank(t, m, steps, 1, vote=vote, rho=rho3)
+                    right[r, len(cue) - 1] += n * (best.size > 0 and mem.names_[best[0]] == name)
+    return right
 
 
 def _threshold(params: dict[str, Any], seqs: list[list[Pair]], labels: list[str], fold: list[int]) -> float:

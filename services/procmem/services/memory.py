@@ -73,7 +73,8 @@ class MemoryService(Service):
 
         self.store, self.top = store, top
         self.memory = ProceduralMemory(**(params or {}))
-        self.mode: messages.RecallMode = self.memory.mode
+        self.mode: messages.RecallMode | None = None
+        """The recall mode of answers and queries naming none: the memory's own for each cue length."""
         self.demos = replay(store, self.memory)
         self.session = DemonstrationSession(demo_limit=demo_limit)
         self.lock = threading.Lock()
@@ -121,8 +122,10 @@ class MemoryService(Service):
             if value < 1:
                 raise ConfigError(flag, value, "must be at least 1")
         params = memory_params(args.params) if args.params else {}
-        if args.recall:
+        if args.recall:  # one mode for every cue length
             params["mode"] = args.recall
+            if params.get("readout"):
+                params["readout"] = [{k: v for k, v in r.items() if k != "mode"} for r in params["readout"]]
         return cls(MemoryStore(args.db), params=params, demo_limit=args.demo_limit, top=args.top)
 
     # -- messages -------------------------------------------------------------------------------
@@ -221,7 +224,7 @@ class MemoryService(Service):
     # -- answers --------------------------------------------------------------------------------
 
     def recognition(
-        self, cue: list[Pair], *, seq: int, stamp_ns: int, mode: messages.RecallMode
+        self, cue: list[Pair], *, seq: int, stamp_ns: int, mode: messages.RecallMode | None
     ) -> messages.TaskRecognition:
         """Rank the procedures against ``cue``; the best one's full and remaining sequences."""
         return task_recognition(self.memory, cue, seq=seq, stamp_ns=stamp_ns, mode=mode, top=self.top)
