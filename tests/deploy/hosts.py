@@ -37,6 +37,8 @@ class Hosts:
     def __init__(self, prefix: str, log_dir: Path) -> None:
         self.prefix, self.log_dir = prefix, log_dir
         self.procs: list[subprocess.Popen[str]] = []
+        self.routers: dict[str, subprocess.Popen[str]] = {}
+        self.services: dict[str, subprocess.Popen[str]] = {}
         subprocess.run([str(SCRIPT), "up", prefix], check=True, capture_output=True)
 
     def namespace(self, host: str) -> str:
@@ -49,8 +51,10 @@ class Hosts:
     def spawn(
         self, host: str, *args: str, env: dict[str, str] | None = None, stdout: int | None = None
     ) -> subprocess.Popen[str]:
-        """Start ``procmem ARGS`` on ``host``; its log goes to ``<log_dir>/<host>-<args>.log``."""
-        with open(self.log_dir / f"{host}-{'-'.join(args[:2])}.log", "w") as log:
+        """Start ``procmem ARGS`` on ``host``; its log goes to ``<log_dir>/<host>-<args>.log`` (appended:
+        a process started again writes after the one before)."""
+        name = "-".join(args[:2]).replace("/", "-")
+        with open(self.log_dir / f"{host}-{name}.log", "a") as log:
             proc = subprocess.Popen(
                 self.command(host, *args),
                 stdout=log if stdout is None else stdout,
@@ -64,7 +68,13 @@ class Hosts:
 
     def router(self, host: str) -> subprocess.Popen[str]:
         others = [arg for h, a in ADDRESS.items() if h != host for arg in ("-e", f"tcp/{a}:{PORT}")]
-        return self.spawn(host, "run", "router", "-l", f"tcp/0.0.0.0:{PORT}", *others)
+        self.routers[host] = self.spawn(host, "run", "router", "-l", f"tcp/0.0.0.0:{PORT}", *others)
+        return self.routers[host]
+
+    def kill_router(self, host: str) -> None:
+        """SIGKILL ``host``'s router, as a crash would."""
+        self.routers[host].kill()
+        self.routers[host].wait()
 
     def pipeline(self, db: Path, qos: str) -> None:
         """Routers on the three hosts, then the four services in PLACEMENT order."""
@@ -74,7 +84,7 @@ class Hosts:
         for host, services in PLACEMENT.items():
             for service in services:
                 extra = ("--db", str(db)) if service == "memory" else ()
-                self.spawn(host, "run", service, *extra, env=env)
+                self.services[service] = self.spawn(host, "run", service, *extra, env=env)
         for services in PLACEMENT.values():
             for service in services:
                 self.check_health("camera", service)

@@ -1,8 +1,10 @@
 """procmem on three hosts (network namespaces): camera, perception, memory, one router each.
 
 The demo replayed on the camera host must learn and recognise exactly what it does on one host,
-with the perception host's cable pulled for 5 s mid-run (lockstep loses nothing); a live 30 fps
-camera loses frames while the cable is out and recovers by itself once it is back.
+with the perception host's cable pulled for 5 s mid-run (lockstep loses nothing), and with the
+perception host's router SIGKILLed mid-recording and started again (its clients reconnect, lockstep
+plays the interrupted recording again); a live 30 fps camera loses frames while the cable is out and
+recovers by itself once it is back.
 """
 
 from __future__ import annotations
@@ -11,14 +13,14 @@ import json
 import os
 import subprocess
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 from tests.conftest import ROOT, free_port, procmem_cmd
-from tests.deploy.hosts import Hosts, can_make_namespaces
+from tests.deploy.hosts import PLACEMENT, Hosts, can_make_namespaces
 
 pytestmark = [
     pytest.mark.slow,
@@ -31,6 +33,10 @@ LIVE_FPS = "30"
 LIVE_SOURCE = "mcap:recordings/train/water-flower-1.mcap"
 DEMO_TIMEOUT_S = 600
 RECOVERY_TIMEOUT_S = 60.0
+MID_STREAM_FRAMES = 10
+"""Frames of a recording segmentation has acknowledged when its router is killed."""
+REWOUND = "again from its start"
+"""What lockstep replay logs when it plays a file again after a restart."""
 STEADY_S = 3
 """Seconds of frames watched before the cut and after the recovery."""
 
@@ -58,9 +64,11 @@ def one_host(tmp_path_factory: pytest.TempPathFactory) -> bytes:
     return (out / "result.json").read_bytes()
 
 
-def demo_on_camera(hosts: Hosts, out: Path, cut_after_learning: int | None = None) -> list[tuple[float, str]]:
-    """``procmem demo -e`` on the camera host, its lines with when they came; optionally pull
-    perception's cable after N demonstrations were learned."""
+def demo_on_camera(
+    hosts: Hosts, out: Path, fault: Callable[[], None] | None = None, after_learning: int = 2
+) -> list[tuple[float, str]]:
+    """``procmem demo -e`` on the camera host, its lines with when they came; ``fault`` runs once
+    after ``after_learning`` demonstrations were learned, while the next one plays."""
     proc = subprocess.Popen(
         hosts.command("camera", "demo", "-e", "tcp/127.0.0.1:7447", "--out", str(out)),
         cwd=ROOT,
@@ -74,11 +82,9 @@ def demo_on_camera(hosts: Hosts, out: Path, cut_after_learning: int | None = Non
     for line in proc.stdout:
         lines.append((time.monotonic(), line))
         learned += " learn " in line
-        if cut_after_learning is not None and learned == cut_after_learning:
-            cut_after_learning = None
-            hosts.cut("perception")
-            time.sleep(CUT_S)
-            hosts.restore("perception")
+        if fault is not None and learned == after_learning:
+            fault()
+            fault = None
     assert proc.wait(DEMO_TIMEOUT_S) == 0, "".join(line for _, line in lines[-20:])
     return lines
 
@@ -87,10 +93,49 @@ def test_the_demo_on_three_hosts_equals_one_host_through_a_5s_cable_cut(
     hosts: Hosts, tmp_path: Path, one_host: bytes
 ) -> None:
     hosts.pipeline(tmp_path / "memory.sqlite3", qos="deterministic")
-    lines = demo_on_camera(hosts, tmp_path / "demo", cut_after_learning=2)
+
+    def cable_out() -> None:
+        hosts.cut("perception")
+        time.sleep(CUT_S)
+        hosts.restore("perception")
+
+    lines = demo_on_camera(hosts, tmp_path / "demo", cable_out)
     assert (tmp_path / "demo" / "result.json").read_bytes() == one_host
     learned = [t for t, line in lines if " learn " in line]
     assert learned[2] - learned[1] >= CUT_S  # the replay really waited for the cable
+
+
+def test_a_router_killed_mid_stream_loses_no_procedure(hosts: Hosts, tmp_path: Path, one_host: bytes) -> None:
+    """SIGKILL of the perception host's router while a recording plays, a new one started: its
+    clients reconnect (the same processes), the lockstep replay plays the file again, and the demo
+    ends as on one host."""
+    hosts.pipeline(tmp_path / "memory.sqlite3", qos="deterministic")
+
+    def kill_the_router() -> None:
+        """Once segmentation has acknowledged MID_STREAM_FRAMES frames of a run that began after now."""
+        acks = hosts.spawn("camera", "watch", "ack/segmentation", "--json", stdout=subprocess.PIPE)
+        assert acks.stdout is not None
+        first = None
+        for line in acks.stdout:
+            ack = _message(line)
+            first = first or ack["stream"]
+            if ack["stream"] != first and ack["frame_seq"] >= MID_STREAM_FRAMES:
+                break
+        acks.terminate()
+        hosts.kill_router("perception")
+        hosts.router("perception")
+
+    lines = demo_on_camera(hosts, tmp_path / "demo", kill_the_router)
+    assert (tmp_path / "demo" / "result.json").read_bytes() == one_host
+    rewinds = [line.split(": ", 1)[-1].strip() for _, line in lines if REWOUND in line]
+    assert rewinds, "the kill did not interrupt a recording"
+    steps = [t for t, line in lines if " learn " in line or " recognise " in line]
+    gaps = sorted(b - a for a, b in zip(steps, steps[1:], strict=False))
+    print(
+        f"router SIGKILL: {'; '.join(rewinds)}; longest gap between two recordings {gaps[-1]:.1f} s "
+        f"(median {gaps[len(gaps) // 2]:.1f} s)"
+    )
+    assert all(hosts.services[name].poll() is None for name in PLACEMENT["perception"])  # reconnected
 
 
 def _message(line: str) -> dict[str, Any]:
