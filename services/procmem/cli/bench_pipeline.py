@@ -3,7 +3,7 @@
 Measured in one run, on a free loopback port, with the services of compose.yaml:
 
 * lockstep throughput, frames/s from frame in to observation out (``replay --lockstep``,
-  acknowledged by recognition), at 320x240 and 640x480, against the same frames through the same
+  acknowledged by voting), at 320x240 and 640x480, against the same frames through the same
   SegmentationService and RecognitionService objects in this process on one core (the baseline); the ratio
   shows what the processes buy on two cores;
 * where the time goes: the CPU time (user + system, every thread, from ``/proc/<pid>/stat``) each
@@ -37,9 +37,20 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-SIZES = ((320, 240), (640, 480))
+from procmem.errors import InputError
+
+SIZES = "320x240,640x480"
+PASSES = 3
+TERMINAL = "voting"
+"""Whose acks gate the lockstep passes: the first stage after recognition (it takes the marks)."""
+"""Interleaved (pipeline, in-process) pairs of passes per size."""
 TLS_PAIRS = 3
 """Alternating (plain, secured) lockstep passes per size with ``--secure``."""
+SCALED = "segmentation"
+"""The stage the scaling model replicates (the heaviest)."""
+MODEL_CORES = (1, 2, 4, 8)
+MODEL_HOSTS = (1, 2)
+MODEL_REPLICAS = (1, 2, 4)
 
 
 def register(sub: Any) -> None:
@@ -51,6 +62,19 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--compose", "-f", type=Path, default=Path("compose.yaml"), help="compose file")
     p.add_argument("--window", type=int, default=8, help="lockstep window W (default 8)")
+    p.add_argument(
+        "--passes",
+        type=int,
+        default=PASSES,
+        help=f"interleaved pipeline / in-process pairs of passes per size (default {PASSES})",
+    )
+    p.add_argument("--sizes", default=SIZES, help=f"frame sizes, comma-separated (default {SIZES})")
+    p.add_argument(
+        "--executions",
+        type=int,
+        metavar="N",
+        help="render only the demonstration's first N executions (default: all of them)",
+    )
     p.add_argument(
         "--live-s", type=float, default=300.0, help="seconds of the live run (default 300; 0 skips it)"
     )
@@ -73,13 +97,24 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))] if ordered else float("nan")
 
 
-def render(folder: Path, width: int, height: int) -> Path:
+def parse_size(text: str) -> tuple[int, int]:
+    """``WxH`` -> (W, H), or InputError."""
+    w, sep, h = text.strip().partition("x")
+    if not sep or not w.isdigit() or not h.isdigit() or int(w) < 1 or int(h) < 1:
+        raise InputError(f"--sizes {text!r}: use WIDTHxHEIGHT, e.g. 320x240")
+    return int(w), int(h)
+
+
+def render(folder: Path, width: int, height: int, executions: int | None = None) -> Path:
     """The same demonstration at this size, 30 fps."""
     from procmem.cli.sim import write_simulation
     from procmem.core.sim import SimConfig
 
     path = folder / f"bench-{width}x{height}.mcap"
-    write_simulation(SimConfig(scenario="pour-bottle", seed=7, width=width, height=height, fps=30.0), path)
+    cfg = SimConfig(
+        scenario="pour-bottle", seed=7, width=width, height=height, fps=30.0, executions=executions
+    )
+    write_simulation(cfg, path)
     return path
 
 
@@ -94,40 +129,49 @@ def cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def in_process(path: Path) -> dict[str, float]:
-    """Segmentation + recognition called directly in this process (one core): frames/s, ms/frame.
+class InProcess:
+    """Segmentation + recognition called directly in this process, on one core: the baseline.
 
-    ``decode_ms`` is what decoding the frame's payload costs (the baseline starts from decoded
-    frames; each pipeline stage decodes its input).
+    The frames are decoded once up front (each pipeline stage decodes its own input; ``decode_ms``
+    says what that costs). Each ``run`` is a pass through fresh services: frames/s on the wall
+    clock, and the CPU time of each stage per frame (this thread's, so the bench's own Zenoh
+    threads do not count).
     """
-    from procmem.persistence.models import load_model
-    from procmem.recording.reader import open_recording
-    from procmem.services.recognition import RecognitionService
-    from procmem.services.segmentation import SegmentationService
-    from procmem.wire import codec, keys
 
-    payloads = [(m.payload, m.encoding) for m in open_recording(path).messages() if m.key.endswith("/frame")]
-    t0 = time.perf_counter()
-    frames = [codec.decode(payload, encoding) for payload, encoding in payloads]
-    decode_s = time.perf_counter() - t0
-    seg, rec = SegmentationService(), RecognitionService(load_model())
-    seg_s = rec_s = 0.0
-    began = time.perf_counter()
-    for frame in frames:
-        t0 = time.perf_counter()
-        outs = seg.handle(keys.FRAME.suffix, frame)
-        t1 = time.perf_counter()
-        for _, hyps in outs:
-            rec.handle(keys.HYPOTHESES.suffix, hyps)
-        seg_s, rec_s = seg_s + t1 - t0, rec_s + time.perf_counter() - t1
-    fps = len(frames) / (time.perf_counter() - began)
-    n = len(frames)
-    return {
-        "fps": fps,
-        "segmentation_ms": 1e3 * seg_s / n,
-        "recognition_ms": 1e3 * rec_s / n,
-        "decode_ms": 1e3 * decode_s / n,
-    }
+    def __init__(self, path: Path) -> None:
+        from procmem.persistence.models import load_model
+        from procmem.recording.reader import open_recording
+        from procmem.wire import codec
+
+        payloads = [
+            (m.payload, m.encoding) for m in open_recording(path).messages() if m.key.endswith("/frame")
+        ]
+        t0 = time.thread_time()
+        self.frames = [codec.decode(payload, encoding) for payload, encoding in payloads]
+        self.decode_ms = 1e3 * (time.thread_time() - t0) / len(self.frames)
+        self.model = load_model()
+
+    def run(self) -> dict[str, float]:
+        from procmem.services.recognition import RecognitionService
+        from procmem.services.segmentation import SegmentationService
+        from procmem.wire import keys
+
+        seg, rec = SegmentationService(), RecognitionService(self.model)
+        seg_s = rec_s = 0.0
+        began = time.perf_counter()
+        for frame in self.frames:
+            t0 = time.thread_time()
+            outs = seg.handle(keys.FRAME.suffix, frame)
+            t1 = time.thread_time()
+            for _, hyps in outs:
+                rec.handle(keys.HYPOTHESES.suffix, hyps)
+            seg_s, rec_s = seg_s + t1 - t0, rec_s + time.thread_time() - t1
+        n = len(self.frames)
+        return {
+            "fps": n / (time.perf_counter() - began),
+            "segmentation_ms": 1e3 * seg_s / n,
+            "recognition_ms": 1e3 * rec_s / n,
+        }
 
 
 @contextlib.contextmanager
@@ -156,7 +200,8 @@ def _pipeline(
 ) -> Iterator[Callable[[Path], dict[str, Any]]]:
     """A pipeline, and a function measuring one lockstep pass of a recording through it.
 
-    The pass is acknowledged by recognition; its figures are frames/s and each process's CPU time
+    The pass (the frames and the demonstration marks: each pass is a stream of its own, which
+    voting starts afresh at its first mark) is acknowledged by voting; its figures are frames/s and each process's CPU time
     per frame (``replay`` is this process: reading the file, publishing, waiting for acks).
     ``secure``: on a bus secured with that ``procmem certs`` folder (this process replays as the
     camera's identity).
@@ -173,7 +218,9 @@ def _pipeline(
     ):
         pids = {name: st.pid for name, st in launcher.status().items() if st.pid}
         pids["replay"] = os.getpid()
-        opts = ReplayOptions(rate=0.0, lockstep=True, window=window, keys=("frame",), ack_from="recognition")
+        opts = ReplayOptions(
+            rate=0.0, lockstep=True, window=window, keys=("frame", "demo/control"), ack_from=TERMINAL
+        )
 
         def measure(path: Path) -> dict[str, Any]:
             before = {name: cpu_s(pid) for name, pid in pids.items()}
@@ -184,15 +231,20 @@ def _pipeline(
         yield measure
 
 
-def lockstep_fps(
-    compose: Path, paths: list[Path], folder: Path, window: int, mode: str
-) -> dict[str, dict[str, Any]]:
-    """One measured lockstep pass per recording, after a warm-up pass (caches, publishers, models)."""
+def interleaved(
+    compose: Path, paths: list[Path], folder: Path, window: int, mode: str, passes: int
+) -> dict[str, list[tuple[dict[str, Any], dict[str, float]]]]:
+    """Per recording, ``passes`` pairs of (pipeline pass, in-process pass), one after the other.
+
+    Alternating the two means a burst of other work on the machine hits both sides of a pair
+    alike; one warm-up pair first (caches, publishers, models).
+    """
     out = {}
     with _pipeline(compose, folder, window, mode) as measure:
         for path in paths:
-            measure(path)
-            out[path.stem] = measure(path)
+            baseline = InProcess(path)
+            measure(path), baseline.run()
+            out[path.stem] = [(measure(path), baseline.run()) for _ in range(passes)]
     return out
 
 
@@ -309,94 +361,185 @@ def _rss_mb(pid: int | None) -> float:
     return float("nan")
 
 
-def bounds(cpu_ms: dict[str, float]) -> dict[str, Any]:
-    """Frames/s the CPU costs allow: the busiest process alone on a core; all processes on every core.
+def summarise(pairs: list[tuple[dict[str, Any], dict[str, float]]]) -> dict[str, Any]:
+    """The interleaved passes of one size: every pass's figures, and the medians the report uses."""
+    pipe = [p for p, _ in pairs]
+    base = [b for _, b in pairs]
+    names = list(pipe[0]["cpu_ms_per_frame"])
+    cpu = {n: [p["cpu_ms_per_frame"][n] for p in pipe] for n in names}
+    algorithms = [b["segmentation_ms"] + b["recognition_ms"] for b in base]
+    return {
+        "passes": len(pairs),
+        "pipeline_fps": [p["fps"] for p in pipe],
+        "in_process_fps": [b["fps"] for b in base],
+        "ratio": [p["fps"] / b["fps"] for p, b in pairs],
+        "cpu_ms_per_frame": {n: statistics.median(v) for n, v in cpu.items()},
+        "cpu_ms_per_frame_passes": cpu,
+        "in_process_cpu_ms": {
+            stage: statistics.median(b[f"{stage}_ms"] for b in base)
+            for stage in ("segmentation", "recognition")
+        },
+        "outside_ms": [
+            sum(p["cpu_ms_per_frame"].values()) - alg for p, alg in zip(pipe, algorithms, strict=True)
+        ],
+    }
 
-    A lockstep pipeline cannot beat either; the gap to the measured figure is waiting (acks, other
-    jobs on the machine).
+
+def scaling(cpu_ms: dict[str, float], measured_fps: float, in_process_ms: float) -> dict[str, Any]:
+    """The scaling model over the measured stage costs, and its prediction for this machine.
+
+    ``predicted_ratio`` compares the predictions (1 and more replicas here) with what the same
+    algorithms allow in one process on one core (``1000 / in_process_ms``): both come from CPU
+    time, so unlike the measured ratio it does not move with the machine's load.
     """
     import os
 
-    busiest = max(cpu_ms, key=lambda name: cpu_ms[name])
+    from procmem.core.scaling import predict, replicas_needed
+
     cores = os.cpu_count() or 1
+    here = predict(cpu_ms, cores)
+    table = [
+        {"cores": c, "hosts": h, "replicas": n, "fps": pr.fps, "limit": pr.limit}
+        for h in MODEL_HOSTS
+        for n in MODEL_REPLICAS
+        for c in MODEL_CORES
+        for pr in [predict(cpu_ms, c, h, {SCALED: n})]
+    ]
     return {
-        "busiest": busiest,
-        "busiest_fps": 1e3 / cpu_ms[busiest],
         "cores": cores,
-        "cores_fps": 1e3 * cores / sum(cpu_ms.values()),
+        "predicted_fps": here.fps,
+        "limit": here.limit,
+        "measured_fps": measured_fps,
+        "in_process_bound_fps": 1e3 / in_process_ms,
+        "predicted_ratio": {
+            n: predict(cpu_ms, cores, 1, {SCALED: n}).fps * in_process_ms / 1e3 for n in MODEL_REPLICAS
+        },
+        "replicas_worth_running": {
+            f"{c}x{h}": replicas_needed(cpu_ms, SCALED, c, h) for h in MODEL_HOSTS for c in MODEL_CORES
+        },
+        "table": table,
     }
 
 
 def run(args: argparse.Namespace) -> int:
     import tempfile
 
+    if args.passes < 1:
+        raise InputError(f"--passes {args.passes}: must be >= 1")
+    sizes = [parse_size(text) for text in args.sizes.split(",")]
     results: dict[str, Any] = {"window": args.window, "mode": args.mode, "sizes": {}}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        paths = [render(folder, w, h) for w, h in SIZES]
-        pipeline = lockstep_fps(args.compose, paths, folder, args.window, args.mode)
+        paths = [render(folder, w, h, args.executions) for w, h in sizes]
+        pairs = interleaved(args.compose, paths, folder, args.window, args.mode, args.passes)
         secured = tls_cost(args.compose, paths, folder, args.window, args.mode) if args.secure else {}
-        for (w, h), path in zip(SIZES, paths, strict=True):
-            baseline = in_process(path)
-            fig = pipeline[path.stem]
-            results["sizes"][f"{w}x{h}"] = {
-                "pipeline_fps": fig["fps"],
-                "in_process_fps": baseline["fps"],
-                "ratio": fig["fps"] / baseline["fps"],
-                "cpu_ms_per_frame": fig["cpu_ms_per_frame"],
-                "in_process_ms_per_frame": {k: v for k, v in baseline.items() if k != "fps"},
-                "bound_fps": bounds(fig["cpu_ms_per_frame"]),
-            }
+        for (w, h), path in zip(sizes, paths, strict=True):
+            fig = summarise(pairs[path.stem])
+            fig["in_process_cpu_ms"]["decode"] = InProcess(path).decode_ms
+            algorithms = fig["in_process_cpu_ms"]["segmentation"] + fig["in_process_cpu_ms"]["recognition"]
+            fig["model"] = scaling(
+                fig["cpu_ms_per_frame"], statistics.median(fig["pipeline_fps"]), algorithms
+            )
             if secured:
-                results["sizes"][f"{w}x{h}"]["secure"] = secured[path.stem]
+                fig["secure"] = secured[path.stem]
+            results["sizes"][f"{w}x{h}"] = fig
         if args.live_s > 0:
             results["live"] = live(args.compose, paths[0], folder, args.live_s, args.mode)
     if args.json:
         print(json.dumps(results, indent=2))
-        return 0
+    else:
+        report(args, results)
+    return 0
+
+
+def report(args: argparse.Namespace, results: dict[str, Any]) -> None:
+    sizes = results["sizes"]
+    passes = next(iter(sizes.values()))["passes"]
     print(
-        f"lockstep replay (W={args.window}, {args.mode}s), frame in -> observation out, "
-        "vs the same code in one process"
+        f"lockstep replay (W={args.window}, {args.mode}s), frame in -> voting has its observation, vs the same code "
+        f"in one process; {passes} interleaved pairs of passes per size: median (min-max)"
     )
-    print(f"{'size':<9} {'pipeline fps':>13} {'in-process fps':>15} {'ratio':>6}")
-    for size, fig in results["sizes"].items():
-        print(f"{size:<9} {fig['pipeline_fps']:>13.1f} {fig['in_process_fps']:>15.1f} {fig['ratio']:>6.2f}")
+    print(f"{'size':<9} {'pipeline fps':>20} {'in-process fps':>20} {'ratio':>17}")
+    for size, fig in sizes.items():
+        print(
+            f"{size:<9} {_spread(fig['pipeline_fps'], '.1f'):>20} {_spread(fig['in_process_fps'], '.1f'):>20} "
+            f"{_spread(fig['ratio'], '.2f'):>17}"
+        )
     if args.secure:
-        print(
-            f"a plain and a secured (mTLS + ACL) pipeline side by side, {TLS_PAIRS} alternating pairs of "
-            "passes: median (min-max)"
-        )
-        print(
-            f"{'size':<9} {'secured/plain fps':>22} {'secured fps':>12} {'plain fps':>10} {'CPU ms/frame':>15}"
-        )
-        for size, fig in results["sizes"].items():
-            tls = fig["secure"]
-            print(
-                f"{size:<9} {_spread(tls['ratio'], '.2f'):>22} {statistics.median(tls['secure_fps']):>12.1f} "
-                f"{statistics.median(tls['plain_fps']):>10.1f} "
-                f"{statistics.median(tls['secure_cpu_ms']):>7.2f} / {statistics.median(tls['plain_cpu_ms']):.2f}"
-            )
-    print("CPU ms per frame during the lockstep pass (user + system, all threads of each process)")
-    names = list(next(iter(results["sizes"].values()))["cpu_ms_per_frame"])
-    print(f"{'size':<9} " + " ".join(f"{n:>12}" for n in names) + f" {'total':>7} {'wall':>6}")
-    for size, fig in results["sizes"].items():
+        _report_tls(sizes)
+    print(
+        "CPU ms per frame in the pipeline (user + system, all threads of each process; median of the passes)"
+    )
+    names = list(next(iter(sizes.values()))["cpu_ms_per_frame"])
+    print(f"{'size':<9} " + " ".join(f"{n:>12}" for n in names) + f" {'total':>7}")
+    for size, fig in sizes.items():
         cpu = fig["cpu_ms_per_frame"]
-        row = " ".join(f"{cpu[n]:>12.2f}" for n in names)
-        print(f"{size:<9} {row} {sum(cpu.values()):>7.2f} {1e3 / fig['pipeline_fps']:>6.2f}")
-    print("in one process, ms per frame: segmentation, recognition (and decoding a frame payload)")
-    for size, fig in results["sizes"].items():
-        ip = fig["in_process_ms_per_frame"]
+        print(f"{size:<9} " + " ".join(f"{cpu[n]:>12.2f}" for n in names) + f" {sum(cpu.values()):>7.2f}")
+    print("in one process, CPU ms per frame: segmentation, recognition (and decoding a frame payload)")
+    for size, fig in sizes.items():
+        ip = fig["in_process_cpu_ms"]
         print(
-            f"{size:<9} segmentation {ip['segmentation_ms']:.2f}  recognition {ip['recognition_ms']:.2f}"
-            f"  decode {ip['decode_ms']:.2f}"
+            f"{size:<9} segmentation {ip['segmentation']:.2f}  recognition {ip['recognition']:.2f}"
+            f"  decode {ip['decode']:.2f}"
         )
-    print("what those CPU costs allow (frames/s): the busiest process on a core of its own; all on the cores")
-    for size, fig in results["sizes"].items():
-        b = fig["bound_fps"]
-        print(f"{size:<9} {b['busiest']} {b['busiest_fps']:.0f}; {b['cores']} cores {b['cores_fps']:.0f}")
-    if "live" not in results:
-        return 0
-    lv = results["live"]
+    print("overhead: the pipeline's CPU per frame outside segmentation + recognition (in one process)")
+    for size, fig in sizes.items():
+        cpu, ip = fig["cpu_ms_per_frame"], fig["in_process_cpu_ms"]
+        around = {stage: cpu[stage] - ip[stage] for stage in ("segmentation", "recognition") if stage in cpu}
+        parts = [f"{n} {v:.2f}" for n, v in cpu.items() if n not in around]
+        parts += [f"{n} service +{v:.2f}" for n, v in around.items()]
+        print(f"{size:<9} {_spread(fig['outside_ms'], '.2f')} ms = " + ", ".join(parts))
+    for size, fig in sizes.items():
+        _report_model(size, fig["model"])
+    if "live" in results:
+        _report_live(results["live"])
+
+
+def _report_tls(sizes: dict[str, Any]) -> None:
+    print(
+        f"a plain and a secured (mTLS + ACL) pipeline side by side, {TLS_PAIRS} alternating pairs of "
+        "passes: median (min-max)"
+    )
+    print(f"{'size':<9} {'secured/plain fps':>22} {'secured fps':>12} {'plain fps':>10} {'CPU ms/frame':>15}")
+    for size, fig in sizes.items():
+        tls = fig["secure"]
+        print(
+            f"{size:<9} {_spread(tls['ratio'], '.2f'):>22} {statistics.median(tls['secure_fps']):>12.1f} "
+            f"{statistics.median(tls['plain_fps']):>10.1f} "
+            f"{statistics.median(tls['secure_cpu_ms']):>7.2f} / {statistics.median(tls['plain_cpu_ms']):.2f}"
+        )
+
+
+def _report_model(size: str, model: dict[str, Any]) -> None:
+    print(
+        f"scaling model at {size} (from the CPU costs above; each process at most one core): "
+        f"predicted frames/s (limit) for C cores per host, H hosts, N {SCALED} replicas"
+    )
+    print(f"{'H':>2} {'N':>2} " + " ".join(f"{f'C={c}':>22}" for c in MODEL_CORES))
+    for h in MODEL_HOSTS:
+        for n in MODEL_REPLICAS:
+            row = [r for r in model["table"] if r["hosts"] == h and r["replicas"] == n]
+            cells = " ".join(f"{_cell(r):>22}" for r in row)
+            print(f"{h:>2} {n:>2} {cells}")
+    worth = ", ".join(f"{k} {v}" for k, v in model["replicas_worth_running"].items())
+    print(f"  {SCALED} replicas worth running (cores x hosts: N): {worth}")
+    print(
+        f"  this machine ({model['cores']} cores, 1 host, 1 {SCALED}): predicted {model['predicted_fps']:.0f} "
+        f"({model['limit']}), measured {model['measured_fps']:.1f} "
+        f"({model['measured_fps'] / model['predicted_fps']:.2f} of the prediction)"
+    )
+    ratios = ", ".join(f"N={n} {r:.2f}" for n, r in model["predicted_ratio"].items())
+    print(
+        f"  predicted ratio to one process on one core ({model['in_process_bound_fps']:.0f} frames/s "
+        f"from its CPU time) here: {ratios}"
+    )
+
+
+def _cell(prediction: dict[str, Any]) -> str:
+    return f"{prediction['fps']:.0f} ({prediction['limit']})"
+
+
+def _report_live(lv: dict[str, Any]) -> None:
     print(
         f"live 320x240 at 30 fps for {lv['seconds']:g} s: {lv['observations']} observations, "
         f"{lv['executions']} executions, {lv['frames_lost_in_pipeline']} frames lost in the pipeline"
@@ -409,4 +552,3 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"  capture: {lv['capture']}")
     print("  resident memory (MB): " + ", ".join(f"{k} {v:.0f}" for k, v in lv["rss_mb"].items()))
-    return 0
