@@ -70,6 +70,12 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--sizes", default=SIZES, help=f"frame sizes, comma-separated (default {SIZES})")
     p.add_argument(
+        "--compression",
+        choices=("none", "lz4", "zstd"),
+        default="none",
+        help="chunk compression of the rendered recordings (default none: made for replay speed)",
+    )
+    p.add_argument(
         "--executions",
         type=int,
         metavar="N",
@@ -105,8 +111,10 @@ def parse_size(text: str) -> tuple[int, int]:
     return int(w), int(h)
 
 
-def render(folder: Path, width: int, height: int, executions: int | None = None) -> Path:
-    """The same demonstration at this size, 30 fps."""
+def render(
+    folder: Path, width: int, height: int, executions: int | None = None, compression: str = "none"
+) -> Path:
+    """The same demonstration at this size, 30 fps (uncompressed: reading it costs the replayer less)."""
     from procmem.cli.sim import write_simulation
     from procmem.core.sim import SimConfig
 
@@ -114,7 +122,7 @@ def render(folder: Path, width: int, height: int, executions: int | None = None)
     cfg = SimConfig(
         scenario="pour-bottle", seed=7, width=width, height=height, fps=30.0, executions=executions
     )
-    write_simulation(cfg, path)
+    write_simulation(cfg, path, compression=compression)
     return path
 
 
@@ -430,7 +438,7 @@ def run(args: argparse.Namespace) -> int:
     results: dict[str, Any] = {"window": args.window, "mode": args.mode, "sizes": {}}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        paths = [render(folder, w, h, args.executions) for w, h in sizes]
+        paths = [render(folder, w, h, args.executions, args.compression) for w, h in sizes]
         pairs = interleaved(args.compose, paths, folder, args.window, args.mode, args.passes)
         secured = tls_cost(args.compose, paths, folder, args.window, args.mode) if args.secure else {}
         for (w, h), path in zip(sizes, paths, strict=True):

@@ -13,6 +13,7 @@ Examples::
     procmem sim --scenario water-flower --seed 1 --fps 15 --out water.mcap
     procmem sim --scenario toast-bread --seed 11 --fps 15 --executions 2 --out cue.mcap
     procmem sim --scenario random --seed 3 --fps 15 --distractors 2 --executions 30 --out random.mcap
+    procmem sim --scenario pour-bottle --seed 7 --compression none --out fast-replay.mcap
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ from procmem.errors import ConfigError
 SIZES = ("320x240", "640x480")
 CHUNK_BYTES = 64 << 20
 """Large chunks: zstd then finds each unchanged pixel run in the previous frames (a 4 MiB chunk
-restarts every ~10 frames at 320x240 and makes files about 1.5x larger)."""
+restarts every ~10 frames at 320x240 and makes files about 1.5x larger). Uncompressed and lz4
+files keep the writer's default chunk size: a large chunk buys them nothing."""
 
 
 def register(sub: Any) -> None:
@@ -54,6 +56,12 @@ def register(sub: Any) -> None:
         "--cue", action="store_true", help="mark a cue (reset) even when --executions covers the whole task"
     )
     p.add_argument("--namespace", default="default", help="key namespace inside the file (default)")
+    p.add_argument(
+        "--compression",
+        choices=("zstd", "lz4", "none"),
+        default="zstd",
+        help="chunk compression (default zstd; none: a larger file that replays with less CPU)",
+    )
     p.add_argument(
         "--contact-sheet", type=Path, metavar="PNG", help="write a contact sheet of the four tasks (--seed)"
     )
@@ -99,19 +107,19 @@ def run(args: argparse.Namespace) -> int:
     if args.out is None:
         raise ConfigError("--out", None, "give the output file")
     cfg = sim_config(args)
-    n = write_simulation(cfg, args.out, args.namespace)
+    n = write_simulation(cfg, args.out, args.namespace, args.compression)
     print(
         f"{args.out}: {n} frames of {cfg.scenario} (seed {cfg.seed}, {cfg.width}x{cfg.height} at {cfg.fps:g} fps)"
     )
     return 0
 
 
-def write_simulation(cfg: Any, out: Path, namespace: str = "default") -> int:
+def write_simulation(cfg: Any, out: Path, namespace: str = "default", compression: str = "zstd") -> int:
     """Render ``cfg`` into ``out`` (written to a temporary name and renamed, so a failure leaves
     nothing behind); returns the number of frames."""
     from procmem.adapters.sim import sim_controls, sim_frames
     from procmem.core.sim import Simulation
-    from procmem.recording.writer import RecordingWriter
+    from procmem.recording.writer import CHUNK_SIZE, RecordingWriter
     from procmem.wire import keys
 
     sim = Simulation(cfg)
@@ -120,7 +128,8 @@ def write_simulation(cfg: Any, out: Path, namespace: str = "default") -> int:
     control_key = keys.DEMO_CONTROL.key(namespace)
     tmp = out.with_name(f".{out.name}.partial")
     try:
-        with RecordingWriter(tmp, chunk_size=CHUNK_BYTES) as writer:
+        chunk_size = CHUNK_BYTES if compression == "zstd" else CHUNK_SIZE
+        with RecordingWriter(tmp, chunk_size=chunk_size, compression=compression) as writer:
             for mark in before:
                 writer.write_message(control_key, mark, log_time_ns=mark.stamp_ns)
             for frame, truth in sim_frames(sim):

@@ -2,7 +2,9 @@
 
 Each channel has message encoding ``msgpack``, the message's JSON Schema as its schema
 (encoding ``jsonschema``), and metadata ``zenoh_key``, ``zenoh_encoding`` and ``schema``
-(``Name/major``). Chunks are zstd-compressed and indexed; the summary is written on ``finish``.
+(``Name/major``). Chunks are indexed and zstd-compressed by default (``compression``: ``lz4`` or
+``none`` for files made for replay speed: no decompression when they are read); the summary is
+written on ``finish``.
 Other tools' channels (Foxglove twins, ROS 2 topics) go through ``channel``: they carry no
 ``zenoh_key``, which is how readers tell them from procmem's own.
 """
@@ -21,18 +23,29 @@ from procmem.wire import codec, messages, schema
 
 PROFILE = "procmem"
 CHUNK_SIZE = 4 * 1024 * 1024
+COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+"""Chunk compression by name (MCAP's own names)."""
 
 
 class RecordingWriter:
     """Context manager around ``mcap.writer.Writer``; channels and schemas are registered lazily."""
 
-    def __init__(self, path: str | Path, *, chunk_size: int = CHUNK_SIZE, profile: str = PROFILE) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        chunk_size: int = CHUNK_SIZE,
+        profile: str = PROFILE,
+        compression: str = "zstd",
+    ) -> None:
         self.path = Path(path)
+        if compression not in COMPRESSIONS:
+            raise ValueError(f"unknown chunk compression {compression!r} (use {', '.join(COMPRESSIONS)})")
         try:
             self._stream: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in finish()
         except OSError as exc:
             raise RecordingError(f"cannot write {self.path}: {exc.strerror}") from None
-        self._writer = Writer(self._stream, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        self._writer = Writer(self._stream, chunk_size=chunk_size, compression=COMPRESSIONS[compression])
         self._writer.start(profile=profile, library="procmem")
         self._channels: dict[str, tuple[int, str]] = {}
         self._schemas: dict[tuple[str, str, bytes], int] = {}
