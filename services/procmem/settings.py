@@ -53,6 +53,7 @@ MODEL_ENV = "PROCMEM_MODEL"
 SKIN_ENV = "PROCMEM_SKIN"
 SKIN_NAMES = ("rule", "histogram")
 """The skin detectors named rather than given as a file (``--skin``, ``$PROCMEM_SKIN``)."""
+REPLICA_ENV = "PROCMEM_REPLICA"
 MODES = ("client", "peer", "router")
 QOS_MODES: tuple[QosMode, ...] = ("live", "deterministic")
 _NAMESPACE = re.compile(r"^[A-Za-z0-9_\-]+$")
@@ -107,6 +108,29 @@ def log_level(env: Mapping[str, str] | None = None) -> str:
 def model(flag: str | None = None, env: Mapping[str, str] | None = None) -> str | None:
     """The perception model file: ``--model``, then ``$PROCMEM_MODEL``; None for the bundled one."""
     return flag or _env(MODEL_ENV, env)
+
+
+def replica(flag: str | None = None, env: Mapping[str, str] | None = None) -> tuple[int, int]:
+    """Which replica a scaled service is, as (K, N) from ``--replica K/N``, then ``$PROCMEM_REPLICA``,
+    then 1/1 (the only one); ConfigError for anything but 1 <= K <= N."""
+    text = flag or _env(REPLICA_ENV, env) or "1/1"
+    k, sep, n = text.partition("/")
+    if not (sep and k.isdigit() and n.isdigit() and 1 <= int(k) <= int(n)):
+        raise ConfigError("--replica", text, "use K/N with 1 <= K <= N, e.g. 2/3")
+    return int(k), int(n)
+
+
+def replicas(service: str, flag: int | None = None, env: Mapping[str, str] | None = None) -> int:
+    """How many replicas of ``service`` run: the flag, then ``$PROCMEM_<SERVICE>_REPLICAS``, then 1."""
+    text = str(flag) if flag is not None else _env(replicas_env(service), env) or "1"
+    if not text.isdigit() or int(text) < 1:
+        raise ConfigError(f"--{service}-replicas", text, "must be a whole number >= 1")
+    return int(text)
+
+
+def replicas_env(service: str) -> str:
+    """The variable ``procmem up --scale`` sets in every service's environment."""
+    return f"PROCMEM_{service.upper()}_REPLICAS"
 
 
 def skin(flag: str | None = None, env: Mapping[str, str] | None = None) -> str:

@@ -27,8 +27,9 @@ class Pipeline:
 
 
 @contextlib.contextmanager
-def launched(folder: Path) -> Iterator[Pipeline]:
-    """Start a fresh pipeline (empty memory in ``folder``) on a free port; stop it on exit."""
+def launched(folder: Path, scale: dict[str, int] | None = None) -> Iterator[Pipeline]:
+    """Start a fresh pipeline (empty memory in ``folder``; ``scale``: replicas, as ``procmem up
+    --scale``) on a free port; stop it on exit."""
     from procmem.launcher import Launcher
     from procmem.workflows.demo import pipeline_env
 
@@ -37,7 +38,7 @@ def launched(folder: Path) -> Iterator[Pipeline]:
     db = folder / "memory.sqlite3"
     env = pipeline_env(port, db)
     log = io.StringIO()
-    with Launcher(ROOT / "compose.yaml", env=env, output=log, timeout_s=120) as up:
+    with Launcher(ROOT / "compose.yaml", env=env, output=log, timeout_s=120, scale=scale) as up:
         yield Pipeline(BusConfig(connect=(f"tcp/127.0.0.1:{port}",)), port, log, up)
 
 

@@ -20,7 +20,7 @@ from procmem.recording.reader import open_recording
 from procmem.recording.recorder import record
 from procmem.recording.replay import ReplayOptions, replay
 from procmem.wire import codec, keys
-from tests.e2e.conftest import launched, recording
+from tests.e2e.conftest import Pipeline, launched, recording
 from tests.e2e.test_pipeline_bus import OUTPUTS, in_process_outputs
 
 FILES = ["train/pour-bottle-1.mcap", "train/pour-bottle-2.mcap", "cue/pour-bottle-cue2.mcap"]
@@ -46,7 +46,17 @@ def recorded(path: Path) -> dict[str, list[bytes]]:
 def test_a_sigkill_mid_replay_is_survived_with_identical_outputs(
     victim: str, tmp_path: Path, expected: dict[str, list[bytes]]
 ) -> None:
-    with launched(tmp_path / "pipeline") as pipeline, Bus(pipeline.cfg, "test") as bus:
+    with launched(tmp_path / "pipeline") as pipeline:
+        got = outputs_through_a_kill(pipeline, victim, tmp_path / "outputs.mcap")
+    for key in OUTPUTS:
+        assert [codec.decode(m) for m in got[key]] == [codec.decode(m) for m in expected[key]], key
+    assert got == expected
+
+
+def outputs_through_a_kill(pipeline: Pipeline, victim: str, out: Path) -> dict[str, list[bytes]]:
+    """Replay FILES in lockstep, SIGKILL ``victim`` at KILL_AT of the second file, wait for the
+    replay to finish (the launcher restarts the victim); every output recorded, per key."""
+    with Bus(pipeline.cfg, "test") as bus:
         files_started: list[int] = []
         due = threading.Event()
         seen = threading.Condition()
@@ -63,7 +73,6 @@ def test_a_sigkill_mid_replay_is_survived_with_identical_outputs(
         assert bus.session is not None
         bus.session.declare_subscriber(keys.ack_key("default", "memory"), on_ack)
         stop_recording = threading.Event()
-        out = tmp_path / "outputs.mcap"
         recorder = threading.Thread(
             target=record, args=(bus, out, stop_recording, [bus.key(k) for k in OUTPUTS]), daemon=True
         )
@@ -99,7 +108,4 @@ def test_a_sigkill_mid_replay_is_survived_with_identical_outputs(
             assert seen.wait_for(lambda: latest == [last], 30)
         stop_recording.set()
         recorder.join(30)
-    got = recorded(out)
-    for key in OUTPUTS:
-        assert [codec.decode(m) for m in got[key]] == [codec.decode(m) for m in expected[key]], key
-    assert got == expected
+    return recorded(out)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from procmem.errors import BAD_INPUT, ConfigError
-from procmem.launcher import LaunchError, interpolate, load_project
+from procmem.launcher import LaunchError, interpolate, load_project, parse_scale, scaled
 from procmem.launcher.model import ComposeError, Restart, duration_s
 
 ENV = {"SET": "value", "EMPTY": ""}
@@ -160,3 +160,72 @@ def test_bad_compose_files(tmp_path: Path, text: str, message: str) -> None:
     with pytest.raises(ComposeError, match=message) as raised:
         load_project(write(tmp_path, text), {})
     assert raised.value.exit_code == BAD_INPUT
+
+
+SCALABLE = """
+services:
+  router: {command: x}
+  recognition: {command: x, depends_on: [router]}
+  segmentation:
+    command: [procmem, run, segmentation]
+    healthcheck: {test: [CMD, procmem, health, segmentation]}
+    depends_on: {recognition: {condition: service_started}}
+  capture: {command: x, depends_on: {segmentation: {condition: service_healthy}}}
+"""
+
+
+def test_scale_runs_replicas_each_with_its_share_and_token(tmp_path: Path) -> None:
+    project = scaled(load_project(write(tmp_path, SCALABLE), {}), parse_scale(["segmentation=2"]))
+    assert project.order == ("router", "recognition", "segmentation-1", "segmentation-2", "capture")
+    assert project.replicas == {"segmentation": ("segmentation-1", "segmentation-2")}
+    for k in (1, 2):
+        spec = project.services[f"segmentation-{k}"]
+        assert spec.argv == ("procmem", "run", "segmentation")
+        assert spec.environment["PROCMEM_REPLICA"] == f"{k}/2"
+        assert spec.healthcheck is not None and spec.healthcheck.alive == f"segmentation-{k}"
+    assert all(s.environment["PROCMEM_SEGMENTATION_REPLICAS"] == "2" for s in project.services.values())
+    assert "PROCMEM_REPLICA" not in project.services["recognition"].environment
+    assert project.services["capture"].depends_on == {
+        "segmentation-1": "service_healthy",
+        "segmentation-2": "service_healthy",
+    }
+    assert project.selection(["segmentation"]) == [
+        "router",
+        "recognition",
+        "segmentation-1",
+        "segmentation-2",
+    ]
+
+
+def test_deploy_replicas_in_the_file_and_scale_over_it(tmp_path: Path) -> None:
+    text = SCALABLE.replace(
+        "    command: [procmem, run, segmentation]",
+        "    command: [procmem, run, segmentation]\n    deploy: {replicas: 3}",
+    )
+    project = load_project(write(tmp_path, text), {})
+    assert [n for n in scaled(project).order if n.startswith("segmentation")] == [
+        "segmentation-1",
+        "segmentation-2",
+        "segmentation-3",
+    ]
+    one = scaled(project, {"segmentation": 1})
+    assert "segmentation" in one.services and one.replicas == {}
+    assert one.services["segmentation"].environment["PROCMEM_SEGMENTATION_REPLICAS"] == "1"
+
+
+@pytest.mark.parametrize(
+    ("scale", "message"),
+    [
+        (["recognition=2"], "recognition cannot run as 2 replicas"),
+        (["nope=2"], "no such service nope"),
+    ],
+)
+def test_only_segmentation_scales(tmp_path: Path, scale: list[str], message: str) -> None:
+    with pytest.raises(ComposeError, match=message):
+        scaled(load_project(write(tmp_path, SCALABLE), {}), parse_scale(scale))
+
+
+@pytest.mark.parametrize("text", ["segmentation", "segmentation=0", "=2", "segmentation=two"])
+def test_a_malformed_scale_is_a_config_error(text: str) -> None:
+    with pytest.raises(ConfigError, match="--scale"):
+        parse_scale([text])

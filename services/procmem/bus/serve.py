@@ -107,7 +107,7 @@ def _answers(bus: Bus, service: Service, rejections: Rejections) -> OnQuery:
 def serve(service: Service, cfg: BusConfig, stop: threading.Event) -> Rejections:
     """Run ``service`` on the bus until ``stop`` is set (or, without inputs, until it is done);
     closes the service whatever happens. Returns the rejection counts."""
-    rejections = Rejections(service.name)
+    rejections = Rejections(service.process)
     try:
         with Bus(cfg, service.name) as bus:
             for topic in service.outputs:
@@ -116,11 +116,11 @@ def serve(service: Service, cfg: BusConfig, stop: threading.Event) -> Rejections
             progress = _acks(bus, service) if service.inputs else None
             if service.queryable is not None:
                 bus.answer(bus.key(service.queryable), _answers(bus, service, rejections))
-            bus.alive()  # last: a program that sees the token can use everything declared above
+            bus.alive(service.process)  # last: whoever sees the token can use everything declared above
             where = cfg.listen if cfg.mode == "router" else cfg.connect
             log.info(
                 "%s: ready on %s (namespace %s, qos %s)",
-                service.name,
+                service.process,
                 ", ".join(where),
                 cfg.namespace,
                 cfg.qos,
@@ -144,7 +144,7 @@ def _subscribe(bus: Bus, service: Service) -> Inbox:
 
 def _acks(bus: Bus, service: Service) -> Progress:
     """The ack publisher and the queryable answering the last ack (lockstep's baseline)."""
-    ack_key = keys.ack_key(bus.cfg.namespace, service.name)
+    ack_key = keys.ack_key(bus.cfg.namespace, service.process)
     bus.declare_publisher(ack_key)
     progress = Progress()
     bus.answer(ack_key, progress.answer(ack_key))
@@ -159,7 +159,7 @@ def _loop(
     rejections: Rejections,
     stop: threading.Event,
 ) -> None:
-    ack_key = keys.ack_key(bus.cfg.namespace, service.name)
+    ack_key = keys.ack_key(bus.cfg.namespace, service.process)
     prefix = bus.key("")
     handled = 0
     run: str | None = None
@@ -182,6 +182,8 @@ def _loop(
         if (tag.run if tag is not None else None) != run:
             run = tag.run if tag is not None else None
             dropped.clear()
+        if tag is not None and tag.seq is not None and not service.takes(suffix, tag.seq):
+            continue  # another replica's share
         service.current = tag
         outputs, ack, kind = handle_payload(service, suffix, payload, encoding, rejections)
         if kind is not None:
@@ -199,7 +201,7 @@ def _loop(
     log.info(
         "%s: stopped after %d messages; rejected %d %s; dropped %d frames (live QoS); skipped %d of "
         "abandoned attempts",
-        service.name,
+        service.process,
         handled,
         rejections.total,
         dict(rejections.counts),

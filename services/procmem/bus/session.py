@@ -292,9 +292,11 @@ class Bus:
                 out.append(codec.decode(reply.ok.payload.to_bytes(), str(reply.ok.encoding)))
         return out
 
-    def alive(self) -> None:
-        """Hold this program's liveliness token (``procmem/<ns>/alive/<name>``) until close."""
-        token = self._session().liveliness().declare_token(keys.alive_key(self.cfg.namespace, self.name))
+    def alive(self, name: str | None = None) -> None:
+        """Hold this program's liveliness token (``procmem/<ns>/alive/<name>``, the bus's name unless
+        ``name`` says: a replica's) until close."""
+        key = keys.alive_key(self.cfg.namespace, name or self.name)
+        token = self._session().liveliness().declare_token(key)
         self._declared.append(token)
 
     def alive_services(self, timeout_s: float = 2.0) -> set[str]:

@@ -14,10 +14,15 @@ Examples::
     PROCMEM_PORT=7450 procmem up -f deploy/compose.yaml
     procmem up --secure certs                    # mutual TLS + ACL with `procmem certs certs` (docs/deploy.md)
     procmem up -c zenoh.json5                    # every process (and the health watcher) with a Zenoh config
+    procmem up --scale segmentation=2            # two segmentation replicas sharing the frames
 
 With ``--secure DIR`` the router listens on ``tls/`` and every process uses its own certificate
 from DIR (``$PROCMEM_SECURE`` and ``$PROCMEM_PROTOCOL=tls`` reach compose.yaml and the services);
 ``-c FILE`` reaches them as ``$PROCMEM_ZENOH_CONFIG``.
+
+``--scale segmentation=N`` (or ``deploy.replicas: N`` in the compose file) runs N segmentation
+processes, ``segmentation-1`` .. ``segmentation-N``: each takes every Nth frame, and recognition
+puts their hypotheses back in frame order, so the outputs are those of one.
 """
 
 from __future__ import annotations
@@ -47,6 +52,13 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--dry-run", action="store_true", help="print the resolved start plan (order, commands) and exit"
     )
+    p.add_argument(
+        "--scale",
+        action="append",
+        default=[],
+        metavar="SERVICE=N",
+        help="run N replicas of SERVICE (segmentation only; overrides deploy.replicas)",
+    )
     bus = p.add_mutually_exclusive_group()
     bus.add_argument(
         "--secure", metavar="DIR", help="a secured bus with the certificates of `procmem certs DIR`"
@@ -74,9 +86,9 @@ def plan(args: argparse.Namespace) -> int:
     """What ``up`` would run, after interpolation and the x-procmem overrides."""
     import shlex
 
-    from procmem.launcher import load_project
+    from procmem.launcher import load_project, parse_scale, scaled
 
-    project = load_project(args.file, environment(args))
+    project = scaled(load_project(args.file, environment(args)), parse_scale(args.scale))
     print(f"# {project.path} (health watched on {', '.join(project.connect)})")
     for name in project.selection(args.services or None):
         spec = project.services[name]
@@ -89,11 +101,17 @@ def run(args: argparse.Namespace) -> int:
     if args.dry_run:
         return plan(args)
     from procmem.bus import stop_on_signals
-    from procmem.launcher import Launcher
+    from procmem.launcher import Launcher, parse_scale
 
+    scale = parse_scale(args.scale)
     interrupt = stop_on_signals()
     launcher = Launcher(
-        args.file, args.services or None, environment(args), timeout_s=args.timeout, interrupt=interrupt
+        args.file,
+        args.services or None,
+        environment(args),
+        timeout_s=args.timeout,
+        interrupt=interrupt,
+        scale=scale,
     )
     try:
         launcher.start()

@@ -7,7 +7,15 @@ launcher first checks health.
 """
 
 from procmem.launcher.launcher import Launcher
-from procmem.launcher.model import LaunchError, Project, ServiceSpec, interpolate, load_project
+from procmem.launcher.model import (
+    LaunchError,
+    Project,
+    ServiceSpec,
+    interpolate,
+    load_project,
+    parse_scale,
+    scaled,
+)
 from procmem.launcher.process import ProcessStatus
 
 __all__ = [
@@ -18,4 +26,6 @@ __all__ = [
     "ServiceSpec",
     "interpolate",
     "load_project",
+    "parse_scale",
+    "scaled",
 ]

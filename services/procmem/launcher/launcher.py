@@ -20,7 +20,7 @@ from typing import IO
 
 from procmem import settings
 from procmem.launcher.health import AliveWatcher, check, port_open, tokens_on_bus
-from procmem.launcher.model import LaunchError, Project, load_project
+from procmem.launcher.model import LaunchError, Project, load_project, scaled
 from procmem.launcher.process import Output, ProcessStatus, ServiceProcess
 from procmem.wire import keys
 
@@ -47,9 +47,10 @@ class Launcher:
         timeout_s: float = 60.0,
         output: IO[str] | None = None,
         interrupt: threading.Event | None = None,
+        scale: Mapping[str, int] | None = None,
     ) -> None:
         self.env = settings.environment() if env is None else dict(env)
-        self.project: Project = load_project(compose_path, self.env)
+        self.project: Project = scaled(load_project(compose_path, self.env), scale)
         self.names = self.project.selection(services)
         self.timeout_s = timeout_s
         self.output = Output(output, max(len(n) for n in self.names))

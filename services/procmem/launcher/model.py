@@ -11,6 +11,7 @@ Local differences live in ``x-procmem`` blocks, so one file serves both Docker a
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import shlex
 import signal
@@ -23,6 +24,7 @@ import yaml
 
 from procmem import settings
 from procmem.errors import BAD_INPUT, ConfigError, ProcmemError
+from procmem.wire import keys
 
 EXTENSION = "x-procmem"
 CONDITIONS = ("service_started", "service_healthy", "service_completed_successfully")
@@ -212,6 +214,8 @@ class ServiceSpec:
     restart: Restart
     stop_signal: signal.Signals
     stop_grace_s: float
+    replicas: int = 1
+    """``deploy.replicas`` (or ``scale``): how many processes run this service."""
 
 
 @dataclass(frozen=True)
@@ -222,11 +226,14 @@ class Project:
     services: dict[str, ServiceSpec]
     connect: tuple[str, ...]
     order: tuple[str, ...] = field(default=())
+    replicas: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """A scaled service's name -> the names of its replica processes."""
 
     def selection(self, names: list[str] | None) -> list[str]:
         """``names`` plus everything they depend on, in start order (all services when None)."""
         if not names:
             return list(self.order)
+        names = [r for n in names for r in self.replicas.get(n, (n,))]
         unknown = sorted(set(names) - set(self.services))
         if unknown:
             raise ComposeError(f"no such service: {', '.join(unknown)} (have {', '.join(self.order)})")
@@ -238,6 +245,56 @@ class Project:
                 wanted.add(name)
                 todo.extend(self.services[name].depends_on)
         return [n for n in self.order if n in wanted]
+
+
+def parse_scale(texts: list[str]) -> dict[str, int]:
+    """``--scale NAME=N`` flags -> {NAME: N}; ConfigError for a malformed one."""
+    out = {}
+    for text in texts:
+        name, sep, count = text.partition("=")
+        if not sep or not name or not count.isdigit() or int(count) < 1:
+            raise ConfigError("--scale", text, "use SERVICE=N with N >= 1, e.g. segmentation=2")
+        out[name] = int(count)
+    return out
+
+
+def scaled(project: Project, scale: Mapping[str, int] | None = None) -> Project:
+    """``project`` (as loaded) with its services run as replica processes: as many as ``scale``
+    says, else the compose file's ``deploy.replicas``.
+
+    Replica K of N of ``segmentation`` is the process ``segmentation-K`` with ``$PROCMEM_REPLICA``
+    K/N, healthy when its own token (``alive/segmentation-K``) is held; every process gets
+    ``$PROCMEM_SEGMENTATION_REPLICAS`` N (recognition restores frame order from it), and whatever
+    depended on the service depends on each of its replicas.
+    """
+    counts = {name: spec.replicas for name, spec in project.services.items()}
+    for name, n in (scale or {}).items():
+        if name not in project.services:
+            raise ComposeError(f"--scale: no such service {name} (have {', '.join(project.order)})")
+        counts[name] = n
+    for name, n in counts.items():
+        if n != 1 and name not in keys.SCALABLE:
+            raise ComposeError(f"{name} cannot run as {n} replicas: only {', '.join(keys.SCALABLE)} can")
+    names = {
+        name: tuple(keys.replica_name(name, k) for k in range(1, n + 1)) if n > 1 else (name,)
+        for name, n in counts.items()
+    }
+    shared = {settings.replicas_env(name): str(n) for name, n in counts.items() if name in keys.SCALABLE}
+    services: dict[str, ServiceSpec] = {}
+    for name, spec in project.services.items():
+        depends = {r: condition for dep, condition in spec.depends_on.items() for r in names[dep]}
+        instances = names[name]
+        for k, instance in enumerate(instances, start=1):
+            env, health = {**spec.environment, **shared}, spec.healthcheck
+            if len(instances) > 1:
+                env[settings.REPLICA_ENV] = f"{k}/{len(instances)}"
+                if health is not None and health.alive == name:
+                    health = dataclasses.replace(health, alive=instance)
+            services[instance] = dataclasses.replace(
+                spec, name=instance, environment=env, depends_on=depends, healthcheck=health
+            )
+    replicas = {name: r for name, r in names.items() if len(r) > 1}
+    return Project(project.path, services, project.connect, _start_order(services), replicas)
 
 
 def _start_order(services: dict[str, ServiceSpec]) -> tuple[str, ...]:
@@ -304,7 +361,16 @@ def _service(
         restart=Restart.parse(merged.get("restart")),
         stop_signal=stop_signal,
         stop_grace_s=duration_s(merged.get("stop_grace_period"), 10.0),
+        replicas=_replicas(name, merged),
     )
+
+
+def _replicas(name: str, merged: dict[str, Any]) -> int:
+    """``deploy.replicas``, else ``scale``, else 1."""
+    value = (merged.get("deploy") or {}).get("replicas", merged.get("scale", 1))
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"{name}.deploy.replicas", value, "must be a whole number >= 1")
+    return value
 
 
 def _checked_service(

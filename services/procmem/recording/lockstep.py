@@ -88,8 +88,9 @@ class AckGate:
         ns = bus.cfg.namespace
         alive = bus.alive_services()
         stages = keys.SERVICES[1 : keys.SERVICES.index(service) + 1] if service in keys.SERVICES else ()
-        self.watched = {s for s in (*stages, service) if s in alive}
-        """The stages up to the terminal: if one of them goes, the run is played again."""
+        self.watched = {name for name in alive if keys.service_of(name) in (*stages, service)}
+        """The stages up to the terminal (each replica of a scaled one): if one of them goes, the run
+        is played again."""
         self._gone: set[str] = set()
         self._ack_sub = bus.listen(keys.ack_key(ns, "*"), lambda _k, p, e: self._on_ack(p, e))
         session = bus.session

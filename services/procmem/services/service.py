@@ -39,6 +39,9 @@ class Service:
     """The QoS mode when neither ``--qos`` nor ``$PROCMEM_QOS`` gives one."""
 
     _acks: int = 0
+    instance: str | None = None
+    """The name of this process when it is one of several replicas, else None: the service's
+    ``name``. A replica holds its own liveliness token and publishes its own acks under it."""
     current: streams.Tag | None = None
     """The stream tag of the message being handled (``serve`` sets it; None when untagged)."""
 
@@ -63,6 +66,17 @@ class Service:
     def handle(self, key: str, msg: Any) -> list[Output]:
         """Process one decoded input message; return what to publish."""
         raise NotImplementedError
+
+    @property
+    def process(self) -> str:
+        """This process's name: ``instance`` for a replica, else ``name``."""
+        return self.instance or self.name
+
+    def takes(self, key: str, seq: int) -> bool:
+        """Whether this process handles the message numbered ``seq`` on ``key`` (a replica takes only
+        its share of the frames; ``serve`` skips the others before decoding them when their stream
+        tag carries the seq)."""
+        return True
 
     def ack(self, key: str, msg: Any) -> messages.Ack | None:
         """Progress after ``msg`` was handled (lockstep replay waits on the last stage's acks).
@@ -92,7 +106,7 @@ class Service:
         """A numbered Ack from this service."""
         ack = messages.Ack(
             seq=self._acks,
-            service=self.name,
+            service=self.process,
             frame_seq=frame_seq,
             controls=controls,
             emitted=emitted,

@@ -130,6 +130,21 @@ def message_on(suffix: str) -> type[Any] | None:
     return messages.Ack if suffix.startswith(ack_suffix("")) else None
 
 
+SCALABLE: tuple[str, ...] = ("segmentation",)
+"""The services that can run as several replicas (each takes its share of the frames)."""
+
+
+def replica_name(service: str, replica: int) -> str:
+    """The name replica ``replica`` (1-based) of ``service`` holds its liveliness token under."""
+    return f"{service}-{replica}"
+
+
+def service_of(name: str) -> str:
+    """The service a process name belongs to: ``segmentation-2`` -> ``segmentation``."""
+    base, sep, number = name.rpartition("-")
+    return base if sep and number.isdigit() and base in SCALABLE else name
+
+
 def alive_key(namespace: str, service: str) -> str:
     """The liveliness token a service holds while it is ready."""
     return f"{ROOT}/{namespace}/alive/{service}"
