@@ -22,7 +22,7 @@ def test_the_bench_interleaves_passes_and_prints_the_breakdown_and_the_model() -
     r = subprocess.run(
         procmem_cmd(
             *("bench", "pipeline", "--live-s", "0", "--sizes", "320x240", "--executions", "1"),
-            *("--passes", "3", "--compose", str(ROOT / "compose.yaml"), "--json"),
+            *("--passes", "3", "--replicas", "1,2", "--compose", str(ROOT / "compose.yaml"), "--json"),
         ),
         capture_output=True,
         text=True,
@@ -40,6 +40,13 @@ def test_the_bench_interleaves_passes_and_prints_the_breakdown_and_the_model() -
     cpu = fig["cpu_ms_per_frame_passes"]
     assert fig["cpu_ms_per_frame"] == {n: statistics.median(v) for n, v in cpu.items()}
     assert set(fig["in_process_cpu_ms"]) == {"segmentation", "recognition", "decode"}
+    assert set(fig["replicas"]) == {"1", "2"}
+    for rep in fig["replicas"].values():
+        assert len(rep["pipeline_fps"]) == len(rep["ratio"]) == 3 and rep["predicted_fps"] > 0
+        assert set(rep["cpu_ms_per_frame"]) == PROCESSES  # replicas summed into their stage
+    assert fig["replicas"]["1"]["pipeline_fps"] == fig["pipeline_fps"]
+    here = predict(fig["cpu_ms_per_frame"], os.cpu_count() or 1, 1, {"segmentation": 2})
+    assert fig["replicas"]["2"]["predicted_fps"] == pytest.approx(here.fps)
     model = fig["model"]
     assert set(model["predicted_ratio"]) == {"1", "2", "4"}
     here = predict(fig["cpu_ms_per_frame"], os.cpu_count() or 1)
@@ -50,7 +57,7 @@ def test_the_bench_interleaves_passes_and_prints_the_breakdown_and_the_model() -
 
 
 def test_bad_sizes_and_passes_are_one_line() -> None:
-    for flags in (("--sizes", "320by240"), ("--passes", "0")):
+    for flags in (("--sizes", "320by240"), ("--passes", "0"), ("--replicas", "0,2")):
         r = subprocess.run(
             procmem_cmd("bench", "pipeline", *flags), capture_output=True, text=True, timeout=60
         )

@@ -9,6 +9,9 @@ Measured in one run, on a free loopback port, with the services of compose.yaml:
 * where the time goes: the CPU time (user + system, every thread, from ``/proc/<pid>/stat``) each
   process spends per frame during the measured lockstep pass (``replay`` is this process), the
   stage costs in one process, and the frames/s those costs allow at best;
+* with N segmentation replicas (``--replicas 1,2``, the default: one pipeline per count, their
+  passes interleaved with the in-process ones): frames/s and the ratio for each N, against the
+  scaling model's prediction for N from the first pipeline's CPU costs;
 * live mode: a capture process plays a 30 fps recording as a camera (``--qos live``); latency from
   each frame's capture stamp to its Observation, and to an Execution from the stamp of its last
   frame (that includes the voter's end-of-execution delay), p50/p99; frames lost on the way;
@@ -24,6 +27,7 @@ Examples::
     procmem bench pipeline --live-s 0 --mode peer   # services as Zenoh peers (docs/bus.md)
     procmem bench pipeline --json
     procmem bench pipeline --live-s 0 --secure      # what TLS costs, against plain TCP in the same run
+    procmem bench pipeline --live-s 0 --sizes 320x240 --replicas 1,2,3 --passes 5
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ SIZES = "320x240,640x480"
 PASSES = 3
 TERMINAL = "voting"
 """Whose acks gate the lockstep passes: the first stage after recognition (it takes the marks)."""
+REPLICAS = "1,2"
 """Interleaved (pipeline, in-process) pairs of passes per size."""
 TLS_PAIRS = 3
 """Alternating (plain, secured) lockstep passes per size with ``--secure``."""
@@ -69,6 +74,11 @@ def register(sub: Any) -> None:
         help=f"interleaved pipeline / in-process pairs of passes per size (default {PASSES})",
     )
     p.add_argument("--sizes", default=SIZES, help=f"frame sizes, comma-separated (default {SIZES})")
+    p.add_argument(
+        "--replicas",
+        default=REPLICAS,
+        help=f"segmentation replica counts to measure, one pipeline each, comma-separated (default {REPLICAS})",
+    )
     p.add_argument(
         "--compression",
         choices=("none", "lz4", "zstd"),
@@ -184,9 +194,10 @@ class InProcess:
 
 @contextlib.contextmanager
 def _launched(
-    compose: Path, folder: Path, qos: str, mode: str, secure: Path | None = None
+    compose: Path, folder: Path, qos: str, mode: str, secure: Path | None = None, replicas: int = 1
 ) -> Iterator[tuple[Any, int]]:
-    """Router, memory, voting, recognition and segmentation from ``compose`` on a free port."""
+    """Router, memory, voting, recognition and segmentation (``replicas`` of it) from ``compose``
+    on a free port."""
 
     from procmem.launcher import Launcher
     from procmem.settings import free_port, launch_environment
@@ -197,20 +208,28 @@ def _launched(
     env = launch_environment(env, secure=str(secure) if secure else None)
     with (
         open(folder / f"services-{port}.log", "w") as log,
-        Launcher(compose, services=["segmentation"], env=env, output=log, timeout_s=120) as launcher,
+        Launcher(
+            compose,
+            services=[SCALED],
+            env=env,
+            output=log,
+            timeout_s=120,
+            scale={SCALED: replicas},
+        ) as launcher,
     ):
         yield launcher, port
 
 
 @contextlib.contextmanager
 def _pipeline(
-    compose: Path, folder: Path, window: int, mode: str, secure: Path | None = None
+    compose: Path, folder: Path, window: int, mode: str, secure: Path | None = None, replicas: int = 1
 ) -> Iterator[Callable[[Path], dict[str, Any]]]:
     """A pipeline, and a function measuring one lockstep pass of a recording through it.
 
     The pass (the frames and the demonstration marks: each pass is a stream of its own, which
     voting starts afresh at its first mark) is acknowledged by voting; its figures are frames/s and each process's CPU time
-    per frame (``replay`` is this process: reading the file, publishing, waiting for acks).
+    per frame (``replay`` is this process: reading the file, publishing, waiting for acks), summed
+    per stage over a scaled stage's replicas.
     ``secure``: on a bus secured with that ``procmem certs`` folder (this process replays as the
     camera's identity).
     """
@@ -218,10 +237,11 @@ def _pipeline(
 
     from procmem.bus import Bus, BusConfig
     from procmem.recording.replay import ReplayOptions, replay
+    from procmem.wire import keys
 
     protocol, folder_name = ("tls", str(secure)) if secure else ("tcp", None)
     with (
-        _launched(compose, folder, "deterministic", mode, secure) as (launcher, port),
+        _launched(compose, folder, "deterministic", mode, secure, replicas) as (launcher, port),
         Bus(BusConfig(connect=(f"{protocol}/127.0.0.1:{port}",), secure=folder_name), "replay") as bus,
     ):
         pids = {name: st.pid for name, st in launcher.status().items() if st.pid}
@@ -233,26 +253,35 @@ def _pipeline(
         def measure(path: Path) -> dict[str, Any]:
             before = {name: cpu_s(pid) for name, pid in pids.items()}
             stats = replay(bus, [path], opts)
-            cpu = {name: 1e3 * (cpu_s(pid) - before[name]) / stats.frames for name, pid in pids.items()}
+            cpu: dict[str, float] = {}
+            for name, pid in pids.items():
+                stage = keys.service_of(name)
+                cpu[stage] = cpu.get(stage, 0.0) + 1e3 * (cpu_s(pid) - before[name]) / stats.frames
             return {"fps": stats.frames / stats.seconds, "cpu_ms_per_frame": cpu}
 
         yield measure
 
 
 def interleaved(
-    compose: Path, paths: list[Path], folder: Path, window: int, mode: str, passes: int
-) -> dict[str, list[tuple[dict[str, Any], dict[str, float]]]]:
-    """Per recording, ``passes`` pairs of (pipeline pass, in-process pass), one after the other.
+    compose: Path, paths: list[Path], folder: Path, window: int, mode: str, passes: int, replicas: list[int]
+) -> dict[str, list[tuple[dict[int, dict[str, Any]], dict[str, float]]]]:
+    """Per recording, ``passes`` rounds of a pipeline pass per replica count, then an in-process pass.
 
-    Alternating the two means a burst of other work on the machine hits both sides of a pair
-    alike; one warm-up pair first (caches, publishers, models).
+    Alternating them means a burst of other work on the machine hits every side of a round alike;
+    one warm-up round first (caches, publishers, models).
     """
     out = {}
-    with _pipeline(compose, folder, window, mode) as measure:
+    with contextlib.ExitStack() as stack:
+        pipelines = {
+            n: stack.enter_context(_pipeline(compose, folder, window, mode, replicas=n)) for n in replicas
+        }
         for path in paths:
             baseline = InProcess(path)
-            measure(path), baseline.run()
-            out[path.stem] = [(measure(path), baseline.run()) for _ in range(passes)]
+            [measure(path) for measure in pipelines.values()], baseline.run()
+            out[path.stem] = [
+                ({n: measure(path) for n, measure in pipelines.items()}, baseline.run())
+                for _ in range(passes)
+            ]
     return out
 
 
@@ -369,8 +398,11 @@ def _rss_mb(pid: int | None) -> float:
     return float("nan")
 
 
-def summarise(pairs: list[tuple[dict[str, Any], dict[str, float]]]) -> dict[str, Any]:
-    """The interleaved passes of one size: every pass's figures, and the medians the report uses."""
+def summarise(rounds: list[tuple[dict[int, dict[str, Any]], dict[str, float]]]) -> dict[str, Any]:
+    """The interleaved passes of one size: every pass's figures, and the medians the report uses
+    (the breakdown and the overhead from the first replica count; frames/s and ratio for each)."""
+    counts = list(rounds[0][0])
+    pairs = [(p[counts[0]], b) for p, b in rounds]
     pipe = [p for p, _ in pairs]
     base = [b for _, b in pairs]
     names = list(pipe[0]["cpu_ms_per_frame"])
@@ -390,6 +422,17 @@ def summarise(pairs: list[tuple[dict[str, Any], dict[str, float]]]) -> dict[str,
         "outside_ms": [
             sum(p["cpu_ms_per_frame"].values()) - alg for p, alg in zip(pipe, algorithms, strict=True)
         ],
+        "replicas": {
+            n: {
+                "pipeline_fps": [p[n]["fps"] for p, _ in rounds],
+                "ratio": [p[n]["fps"] / b["fps"] for p, b in rounds],
+                "cpu_ms_per_frame": {
+                    name: statistics.median(p[n]["cpu_ms_per_frame"][name] for p, _ in rounds)
+                    for name in rounds[0][0][n]["cpu_ms_per_frame"]
+                },
+            }
+            for n in counts
+        },
     }
 
 
@@ -429,17 +472,28 @@ def scaling(cpu_ms: dict[str, float], measured_fps: float, in_process_ms: float)
     }
 
 
+def parse_replicas(text: str) -> list[int]:
+    """``1,2`` -> [1, 2]: the segmentation replica counts to measure, or InputError."""
+    counts = [part.strip() for part in text.split(",")]
+    if not all(c.isdigit() and int(c) >= 1 for c in counts):
+        raise InputError(f"--replicas {text!r}: use counts >= 1, comma-separated, e.g. 1,2")
+    return list(dict.fromkeys(int(c) for c in counts))
+
+
 def run(args: argparse.Namespace) -> int:
     import tempfile
+
+    from procmem.core.scaling import predict
 
     if args.passes < 1:
         raise InputError(f"--passes {args.passes}: must be >= 1")
     sizes = [parse_size(text) for text in args.sizes.split(",")]
+    replicas = parse_replicas(args.replicas)
     results: dict[str, Any] = {"window": args.window, "mode": args.mode, "sizes": {}}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         paths = [render(folder, w, h, args.executions, args.compression) for w, h in sizes]
-        pairs = interleaved(args.compose, paths, folder, args.window, args.mode, args.passes)
+        pairs = interleaved(args.compose, paths, folder, args.window, args.mode, args.passes, replicas)
         secured = tls_cost(args.compose, paths, folder, args.window, args.mode) if args.secure else {}
         for (w, h), path in zip(sizes, paths, strict=True):
             fig = summarise(pairs[path.stem])
@@ -448,6 +502,10 @@ def run(args: argparse.Namespace) -> int:
             fig["model"] = scaling(
                 fig["cpu_ms_per_frame"], statistics.median(fig["pipeline_fps"]), algorithms
             )
+            for n, rep in fig["replicas"].items():
+                rep["predicted_fps"] = predict(
+                    fig["cpu_ms_per_frame"], fig["model"]["cores"], 1, {SCALED: n}
+                ).fps
             if secured:
                 fig["secure"] = secured[path.stem]
             results["sizes"][f"{w}x{h}"] = fig
@@ -473,6 +531,7 @@ def report(args: argparse.Namespace, results: dict[str, Any]) -> None:
             f"{size:<9} {_spread(fig['pipeline_fps'], '.1f'):>20} {_spread(fig['in_process_fps'], '.1f'):>20} "
             f"{_spread(fig['ratio'], '.2f'):>17}"
         )
+    _report_replicas(sizes)
     if args.secure:
         _report_tls(sizes)
     print(
@@ -501,6 +560,23 @@ def report(args: argparse.Namespace, results: dict[str, Any]) -> None:
         _report_model(size, fig["model"])
     if "live" in results:
         _report_live(results["live"])
+
+
+def _report_replicas(sizes: dict[str, Any]) -> None:
+    print(
+        f"with N {SCALED} replicas (one pipeline each, passes interleaved): frames/s, ratio to one process, "
+        "and the scaling model's prediction from the first pipeline's CPU costs"
+    )
+    print(
+        f"{'size':<9} {'N':>2} {'pipeline fps':>20} {'ratio':>17} {'predicted':>10} {'measured/predicted':>19}"
+    )
+    for size, fig in sizes.items():
+        for n, rep in fig["replicas"].items():
+            measured = statistics.median(rep["pipeline_fps"])
+            print(
+                f"{size:<9} {n:>2} {_spread(rep['pipeline_fps'], '.1f'):>20} {_spread(rep['ratio'], '.2f'):>17} "
+                f"{rep['predicted_fps']:>10.0f} {measured / rep['predicted_fps']:>19.2f}"
+            )
 
 
 def _report_tls(sizes: dict[str, Any]) -> None:
