@@ -107,3 +107,27 @@ def test_dry_run_prints_the_local_plan() -> None:
     assert [line.split(":")[0] for line in lines[1:]] == ["router", "memory", "voting"]
     assert lines[1] == "router: procmem run router --listen tcp/127.0.0.1:7999"
     assert lines[3].endswith("[after router healthy, memory healthy]")
+
+
+@pytest.mark.slow
+def test_dry_run_with_replicas_and_a_service_that_cannot_scale() -> None:
+    done = subprocess.run(
+        procmem_cmd("up", "-f", str(COMPOSE), "--dry-run", "--scale", "segmentation=2", "capture"),
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert done.returncode == 0, done.stderr
+    names = [line.split(":")[0] for line in done.stdout.splitlines()[1:]]
+    assert names[-3:] == ["segmentation-1", "segmentation-2", "capture"]
+    assert done.stdout.splitlines()[-1].endswith(
+        "[after router healthy, segmentation-1 healthy, segmentation-2 healthy]"
+    )
+    bad = subprocess.run(
+        procmem_cmd("up", "-f", str(COMPOSE), "--dry-run", "--scale", "voting=2"),
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1, bad.stderr
+    assert "only segmentation" in bad.stderr
