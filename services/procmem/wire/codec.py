@@ -59,19 +59,49 @@ def parse_encoding(encoding: str) -> tuple[str, int]:
 
 
 def to_dict(msg: Any) -> dict[str, Any]:
-    """The plain map a message is packed as (nested messages become maps)."""
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(msg):
-        out[f.name] = _plain(getattr(msg, f.name))
-    return out
+    """The plain map a message is packed as (nested messages become maps, tuples lists)."""
+    return _mapper(type(msg))(msg)
 
 
-def _plain(value: Any) -> Any:
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return to_dict(value)
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    return value
+Plain = Callable[[Any], Any]
+
+_MAPPERS: dict[type[Any], Callable[[Any], dict[str, Any]]] = {}
+
+
+def _mapper(cls: type[Any]) -> Callable[[Any], dict[str, Any]]:
+    """The function mapping a message of ``cls`` to its plain map, built once from its field types
+    (what each field can hold is known, so no value is inspected for nested messages)."""
+    if cls not in _MAPPERS:
+        hints = typing.get_type_hints(cls)
+        fields = [(f.name, _plain_for(hints[f.name])) for f in dataclasses.fields(cls)]
+
+        def mapper(msg: Any) -> dict[str, Any]:
+            return {
+                name: getattr(msg, name) if conv is None else conv(getattr(msg, name))
+                for name, conv in fields
+            }
+
+        _MAPPERS[cls] = mapper
+    return _MAPPERS[cls]
+
+
+def _plain_for(tp: Any) -> Plain | None:
+    """How a value of type ``tp`` becomes plain; None when it already is (a scalar, bytes, str)."""
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        return _mapper(tp)  # type: ignore[arg-type]
+    if origin in (types.UnionType, typing.Union):
+        inner = _plain_for(next(a for a in typing.get_args(tp) if a is not type(None)))
+        return None if inner is None else lambda v: None if v is None else inner(v)
+    if origin is list:
+        item = _plain_for(typing.get_args(tp)[0])
+        if item is None:
+            return list
+        return lambda v: [item(x) for x in v]
+    if origin is dict:
+        value = _plain_for(typing.get_args(tp)[1])
+        return dict if value is None else lambda v: {k: value(x) for k, x in v.items()}
+    return None
 
 
 def encode(msg: Any) -> tuple[bytes, str]:
