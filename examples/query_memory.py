@@ -1,9 +1,8 @@
 """Ask procmem's memory which task starts with these executions (eclipse-zenoh + msgpack only).
 
-python examples/query_memory.py                                          # tcp/127.0.0.1:7447
-python examples/query_memory.py -e tls/127.0.0.1:7447 -c certs/app.json5   # a secured bus
+    python examples/query_memory.py                                          # tcp/127.0.0.1:7447
+    python examples/query_memory.py -e tls/127.0.0.1:7447 -c certs/app.json5   # a secured bus
 """
-
 import argparse
 import json
 import os

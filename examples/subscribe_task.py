@@ -1,9 +1,8 @@
 """Print every task procmem recognises, with what comes next (eclipse-zenoh + msgpack only).
 
-python examples/subscribe_task.py                                          # tcp/127.0.0.1:7447
-python examples/subscribe_task.py -e tls/127.0.0.1:7447 -c certs/app.json5   # a secured bus
+    python examples/subscribe_task.py                                          # tcp/127.0.0.1:7447
+    python examples/subscribe_task.py -e tls/127.0.0.1:7447 -c certs/app.json5   # a secured bus
 """
-
 import argparse
 import json
 import os
