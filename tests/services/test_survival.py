@@ -29,10 +29,12 @@ def broken(msg: Any, **changes: Any) -> tuple[bytes, str]:
 
 def survives(
     router: Any, bus_cfg: Any, service: str, key: str, payloads: list[tuple[bytes, str]]
-) -> messages.Ack:
-    """Publish ``payloads`` on ``key`` to a ``procmem run SERVICE`` process; its ack of the last one."""
+) -> tuple[messages.Ack, str]:
+    """Publish ``payloads`` on ``key`` to a ``procmem run SERVICE`` process; its ack of the last one,
+    and what ``procmem health`` says of it then."""
+    flags = ("-e", router.endpoint, "--namespace", bus_cfg.namespace)
     proc = subprocess.Popen(
-        procmem_cmd("run", service, "-e", router.endpoint, "--namespace", bus_cfg.namespace),
+        procmem_cmd("run", service, *flags),
         stderr=subprocess.PIPE,
         text=True,
     )
@@ -56,14 +58,16 @@ def survives(
             assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
             assert acks and acks[-1].frame_seq == last, acks
             assert [a.frame_seq for a in acks] == list(range(len(payloads)))
-            return acks[-1]
+            health = subprocess.run(procmem_cmd("health", service, *flags), capture_output=True, text=True)
+            assert health.returncode == 0, health.stdout + health.stderr
+            return acks[-1], health.stdout.strip()
     finally:
         proc.terminate()
         proc.communicate(timeout=15)
 
 
 def test_bad_frames_are_counted_acknowledged_and_survived(router, bus_cfg) -> None:  # type: ignore[no-untyped-def]
-    ack = survives(
+    ack, health = survives(
         router,
         bus_cfg,
         "segmentation",
@@ -76,13 +80,17 @@ def test_bad_frames_are_counted_acknowledged_and_survived(router, bus_cfg) -> No
         ],
     )
     assert ack.dropped == {"rejected:out_of_range": 2, "rejected:invariant": 1}
+    assert health == (
+        f"segmentation: healthy ({keys.alive_key(bus_cfg.namespace, 'segmentation')} seen); last ack: "
+        "frame 3, dropped rejected:invariant 1, rejected:out_of_range 2"
+    )
 
 
 def test_a_short_patch_is_counted_acknowledged_and_survived(router, bus_cfg) -> None:  # type: ignore[no-untyped-def]
     hyps = EXAMPLES[messages.Hypotheses]
     body = msgpack.unpackb(codec.encode(hyps)[0], raw=False)
     body["objects"][0]["patch"] = b"\x00" * 7
-    ack = survives(
+    ack, health = survives(
         router,
         bus_cfg,
         "recognition",
@@ -93,3 +101,4 @@ def test_a_short_patch_is_counted_acknowledged_and_survived(router, bus_cfg) -> 
         ],
     )
     assert ack.dropped == {"rejected:out_of_range": 1}
+    assert health.endswith("; last ack: frame 1, dropped rejected:out_of_range 1")

@@ -1,6 +1,8 @@
 """``procmem health SERVICE``: exit 0 if the service's liveliness token is visible, else 1.
 
-It asks (a liveliness get) until the token is seen or ``--timeout`` seconds have passed.
+It asks (a liveliness get) until the token is seen or ``--timeout`` seconds have passed. A healthy
+service that acknowledges messages also gets its last Ack asked for, and the line says what it
+dropped in its current stream (``dropped none``, or counts by reason), since a token carries no payload.
 
 It is compose.yaml's healthcheck (``["CMD", "procmem", "health", "memory"]``) and what
 ``procmem up`` evaluates natively, so Docker and local runs agree on what "healthy" means.
@@ -15,9 +17,14 @@ Examples::
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from procmem.wire.messages import Ack
 
 RETRY_S = 0.1
+ACK_QUERY_S = 1.0
+"""How long a healthy service's last Ack is waited for (a monitor identity may not ask for it)."""
 
 
 def register(sub: Any) -> None:
@@ -42,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
     from procmem.bus import Bus, bus_config_from_args
     from procmem.errors import TransportError
     from procmem.wire import keys
+    from procmem.wire.messages import Ack
 
     cfg = bus_config_from_args(args)
     cfg = replace(cfg, connect_timeout_ms=max(1, int(args.timeout * 1000)))
@@ -54,8 +62,22 @@ def run(args: argparse.Namespace) -> int:
                 if time.monotonic() + RETRY_S > deadline:
                     break
                 time.sleep(RETRY_S)
+            replies = (
+                bus.query(keys.ack_key(cfg.namespace, args.service), timeout_s=ACK_QUERY_S) if alive else []
+            )
     except TransportError as exc:
         print(f"{args.service}: unhealthy ({exc})")
         return 1
-    print(f"{args.service}: {'healthy' if alive else 'unhealthy'} ({key} {'seen' if alive else 'not seen'})")
-    return 0 if alive else 1
+    if not alive:
+        print(f"{args.service}: unhealthy ({key} not seen)")
+        return 1
+    last = next((a for a in replies if isinstance(a, Ack)), None)  # none: takes no input, or none yet
+    print(f"{args.service}: healthy ({key} seen){f'; {progress(last)}' if last is not None else ''}")
+    return 0
+
+
+def progress(ack: Ack) -> str:
+    """An Ack in words: where the service is in which stream, and what it dropped there."""
+    dropped = ", ".join(f"{reason} {n}" for reason, n in sorted(ack.dropped.items())) or "none"
+    stream = f"stream {ack.stream}, " if ack.stream is not None else ""
+    return f"last ack: {stream}frame {ack.frame_seq}, dropped {dropped}"
