@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
 
-from procmem.adapters.sim import sim_controls, sim_frame
-from procmem.core.sim import SCENARIOS, SimConfig, Simulation
+from procmem.adapters.sim import sim_controls, sim_frame, sim_frames
+from procmem.core.sim import EPOCH_NS, SCENARIOS, SimConfig, Simulation
 from procmem.core.sim.objects import CATALOG, SKIN_TONES
 from procmem.core.tasks import TASKS
 
@@ -148,3 +150,47 @@ def test_object_colours_are_outside_the_skin_range_and_skin_is_inside() -> None:
                     assert not skin(colour, light), (spec.name, colour, light)
     for tone in SKIN_TONES:
         assert skin(tone, 0.8)
+
+
+def test_drops_are_seeded_and_leave_the_scene_and_the_other_frames_alone() -> None:
+    whole = Simulation(SimConfig("pour-bottle", seed=4, fps=30))
+    dropped = Simulation(SimConfig("pour-bottle", seed=4, fps=30, drop=0.2))
+    assert dropped.kept == Simulation(SimConfig("pour-bottle", seed=4, fps=30, drop=0.2)).kept
+    assert 0.7 < len(dropped.kept) / len(whole) < 0.9 and len(whole) == len(dropped)
+    seq = next(s for s in range(len(whole)) if s in dropped.kept and s > 20)
+    assert np.array_equal(whole.images(seq)[1], dropped.images(seq)[1])
+    published = [f.seq for f, _ in sim_frames(dropped)]
+    assert published == dropped.kept
+    assert sim_controls(dropped)[1][0].frame_seq == dropped.kept[-1]
+
+
+def test_jittered_stamps_stay_in_order_and_near_the_frame_period() -> None:
+    sim = Simulation(SimConfig("sort-toys", seed=2, fps=30, jitter=0.01))
+    stamps = [sim.stamp_ns(s) for s in range(len(sim))]
+    assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
+    nominal = [EPOCH_NS + round(s * 1e9 / 30) for s in range(len(sim))]
+    off = np.abs(np.subtract(stamps, nominal)) / 1e9
+    assert off.max() <= 0.01 and off.mean() > 0.002
+
+
+def test_the_variation_settings_change_what_they_name() -> None:
+    base = SimConfig("toast-bread", seed=3, fps=10)
+    plain = Simulation(base)
+    bgr0, depth0, r0 = plain.images(0)
+    table = Simulation(dataclasses.replace(base, table=(0.2, 0.3, 0.5)))
+    bgr1, depth1, _ = table.images(0)
+    on_table = r0.ids == 0
+    assert np.array_equal(depth0, depth1)  # colour only
+    def blue(bgr: np.ndarray) -> float:
+        return float(np.mean(bgr[on_table][:, 0].astype(float) - bgr[on_table][:, 2]))
+
+    assert blue(bgr1) > blue(bgr0) + 20
+    high = Simulation(dataclasses.replace(base, camera_height=0.45, camera_pitch=40))
+    assert abs(float(high.camera.centre[2]) - 0.45) < 1e-9
+    dark = Simulation(dataclasses.replace(base, skin_tone=3.0, hand_scale=1.2, brightness=0.7))
+    assert dark.arm.skin == SKIN_TONES[3] and dark.arm.scale == 1.2 and dark.sensor.gain == 0.7
+    assert executions(dark) == executions(plain)  # the demonstration itself is the seed's
+    with pytest.raises(ValueError, match="beyond the sensor's range"):
+        Simulation(dataclasses.replace(base, camera_height=1.1, camera_pitch=30))
+    with pytest.raises(ValueError, match="drop"):
+        Simulation(dataclasses.replace(base, drop=1.0))

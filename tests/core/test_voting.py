@@ -80,16 +80,16 @@ def test_bad_input_raises() -> None:
 
 
 def frames(*runs: tuple[Label, int], start: int = 0) -> list[tuple[int, int, Label]]:
-    """Contiguous frames from (label, count) runs; stamps are seq * 1 ms."""
+    """Contiguous frames from (label, count) runs, at 10 frames/s (stamps seq * 100 ms)."""
     out: list[tuple[int, int, Label]] = []
     for label, n in runs:
         for _ in range(n):
             seq = start + len(out)
-            out.append((seq, seq * 1_000_000, label))
+            out.append((seq, seq * 100_000_000, label))
     return out
 
 
-def vote(stream: list[tuple[int, int, Label]], **params: int) -> list[Segment]:
+def vote(stream: list[tuple[int, int, Label]], **params: float) -> list[Segment]:
     voter = ExecutionVoter(**params)
     out: list[Segment] = []
     for f in stream:
@@ -99,32 +99,36 @@ def vote(stream: list[tuple[int, int, Label]], **params: int) -> list[Segment]:
 
 def test_clean_runs_become_one_execution_each_with_exact_bounds() -> None:
     stream = frames((None, 5), (POT_GRASP, 10), (POT_MOVE, 12), (None, 6))
-    got = vote(stream, window=5, min_frames=4)
+    got = vote(stream, window_s=0.4, min_duration_s=0.3)
     assert [s.label for s in got] == [POT_GRASP, POT_MOVE]
     grasp, move = got
     assert (grasp.first_seq, grasp.last_seq, grasp.frames, grasp.vote_share) == (5, 14, 10, 1.0)
     assert (move.first_seq, move.last_seq, move.frames) == (15, 26, 12)
-    assert (move.first_stamp_ns, move.last_stamp_ns) == (15_000_000, 26_000_000)
+    assert (move.first_stamp_ns, move.last_stamp_ns) == (1_500_000_000, 2_600_000_000)
 
 
 def test_blips_shorter_than_the_minimum_are_absorbed() -> None:
     # a 3-frame wrong run survives a window of 1 but not min_frames 4: absorbed into the grasp
     stream = frames((POT_GRASP, 8), (BOTTLE_MOVE, 3), (POT_GRASP, 8), (None, 5))
-    got = vote(stream, window=1, min_frames=4)
+    got = vote(stream, window_s=0, min_duration_s=0.3)
     assert [s.label for s in got] == [POT_GRASP]
     assert (got[0].first_seq, got[0].last_seq, got[0].frames) == (0, 18, 19)
     assert got[0].vote_share == pytest.approx(16 / 19)
     # with min_frames 3 the blip is an execution of its own, splitting the grasp
-    assert [s.label for s in vote(stream, window=1, min_frames=3)] == [POT_GRASP, BOTTLE_MOVE, POT_GRASP]
+    assert [s.label for s in vote(stream, window_s=0, min_duration_s=0.2)] == [
+        POT_GRASP,
+        BOTTLE_MOVE,
+        POT_GRASP,
+    ]
 
 
 def test_the_window_majority_removes_isolated_flips() -> None:
     stream = frames((POT_GRASP, 6), (CUP_TILT, 1), (POT_GRASP, 1), (BOTTLE_MOVE, 1), (POT_GRASP, 6))
-    got = vote(stream, window=5, min_frames=2)
+    got = vote(stream, window_s=0.4, min_duration_s=0.1)
     assert [s.label for s in got] == [POT_GRASP]
     # without a window, min_frames 2 alone absorbs them too; with neither, every flip is an execution
-    assert [s.label for s in vote(stream, window=1, min_frames=2)] == [POT_GRASP]
-    assert [s.label for s in vote(stream, window=1, min_frames=1)] == [
+    assert [s.label for s in vote(stream, window_s=0, min_duration_s=0.1)] == [POT_GRASP]
+    assert [s.label for s in vote(stream, window_s=0, min_duration_s=0)] == [
         POT_GRASP,
         CUP_TILT,
         POT_GRASP,
@@ -135,19 +139,19 @@ def test_the_window_majority_removes_isolated_flips() -> None:
 
 def test_an_idle_stretch_ends_an_execution_and_short_idle_does_not() -> None:
     two = frames((POT_GRASP, 8), (None, 6), (POT_GRASP, 8))
-    assert [s.label for s in vote(two, window=3, min_frames=4)] == [POT_GRASP, POT_GRASP]
+    assert [s.label for s in vote(two, window_s=0.2, min_duration_s=0.3)] == [POT_GRASP, POT_GRASP]
     one = frames((POT_GRASP, 8), (None, 2), (POT_GRASP, 8))
-    assert [(s.label, s.frames) for s in vote(one, window=1, min_frames=4)] == [(POT_GRASP, 18)]
+    assert [(s.label, s.frames) for s in vote(one, window_s=0, min_duration_s=0.3)] == [(POT_GRASP, 18)]
 
 
 def test_a_gap_in_seq_numbers_does_not_split_an_execution() -> None:
     stream = frames((POT_GRASP, 6)) + frames((POT_GRASP, 6), start=40) + frames((None, 6), start=46)
-    got = vote(stream, window=5, min_frames=4)
+    got = vote(stream, window_s=0.4, min_duration_s=0.3)
     assert [(s.label, s.first_seq, s.last_seq, s.frames) for s in got] == [(POT_GRASP, 0, 45, 12)]
 
 
 def test_executions_are_emitted_once_ended_and_flush_closes_the_open_one() -> None:
-    voter = ExecutionVoter(window=3, min_frames=2)
+    voter = ExecutionVoter(window_s=0.2, min_duration_s=0.1)
     emitted: list[Segment] = []
     for f in frames((POT_GRASP, 5), (POT_MOVE, 5)):
         emitted += voter.push(*f)
@@ -155,19 +159,19 @@ def test_executions_are_emitted_once_ended_and_flush_closes_the_open_one() -> No
     assert [s.label for s in voter.flush()] == [POT_MOVE]
     assert voter.flush() == []
     # after a flush the next stream starts afresh: nothing carries over
-    assert [s.label for s in vote(frames((POT_TILT, 1)), window=3, min_frames=2)] == []
+    assert [s.label for s in vote(frames((POT_TILT, 1)), window_s=0.2, min_duration_s=0.1)] == []
 
 
 def test_a_short_run_at_the_end_of_a_stream_is_noise() -> None:
-    got = vote(frames((POT_GRASP, 6), (POT_MOVE, 2)), window=1, min_frames=3)
+    got = vote(frames((POT_GRASP, 6), (POT_MOVE, 2)), window_s=0, min_duration_s=0.2)
     assert [(s.label, s.frames) for s in got] == [(POT_GRASP, 8)]
 
 
 def test_invalid_parameters_raise() -> None:
     with pytest.raises(ValueError):
-        ExecutionVoter(window=0)
+        ExecutionVoter(window_s=-0.1)
     with pytest.raises(ValueError):
-        ExecutionVoter(min_frames=0)
+        ExecutionVoter(min_duration_s=-0.1)
 
 
 def test_edit_score_is_one_minus_normalised_levenshtein() -> None:
@@ -197,5 +201,73 @@ def test_f1_counts_match_segments_by_iou_and_label_once() -> None:
 def test_a_window_without_a_majority_keeps_the_previous_label() -> None:
     # around the flips the 3-frame windows hold three different labels: no evidence of any change
     stream = frames((POT_GRASP, 6), (CUP_TILT, 1), (BOTTLE_MOVE, 1), (POT_MOVE, 6))
-    got = vote(stream, window=3, min_frames=1)
+    got = vote(stream, window_s=0.2, min_duration_s=0)
     assert [(s.label, s.first_seq, s.last_seq) for s in got] == [(POT_GRASP, 0, 7), (POT_MOVE, 8, 13)]
+
+
+def timed(
+    runs: list[tuple[Label, float]], fps: float, keep: float = 1.0, jitter: float = 0.0, flip: int = 7
+) -> list:
+    """Frames of (label, seconds) runs at ``fps``; a seeded share ``1 - keep`` dropped; stamps
+    jittered by up to ``jitter`` of a frame period; every ``flip``-th frame of an execution
+    mislabelled (0: none)."""
+    import numpy as np
+
+    rng = np.random.default_rng(5)
+    out, t, seq = [], 0.0, 0
+    for label, seconds in runs:
+        end = t + seconds
+        while t < end - 1e-9:
+            stamp = round((t + rng.uniform(-jitter, jitter) / fps) * 1e9)
+            flipped = CUP_TILT if label is not None and flip and seq % flip == 3 else label
+            if rng.random() < keep:
+                out.append((seq, stamp, flipped))
+            seq, t = seq + 1, t + 1 / fps
+    return out
+
+
+RUNS: list[tuple[Label, float]] = [(None, 0.6), (POT_GRASP, 1.1), (None, 0.3), (POT_MOVE, 0.9), (None, 0.6)]
+
+
+@pytest.mark.parametrize("fps", [5, 10, 15, 30, 60])
+def test_the_voter_counts_seconds_so_every_frame_rate_gives_the_same_executions(fps: float) -> None:
+    at10 = vote(timed(RUNS, 10))
+    got = vote(timed(RUNS, fps))
+    assert [s.label for s in got] == [s.label for s in at10] == [POT_GRASP, POT_MOVE]
+    for a, b in zip(got, at10, strict=True):  # the same bounds, to within a flip and a frame
+        assert abs(a.first_stamp_ns - b.first_stamp_ns) <= 0.15e9 + 1e9 / fps
+        assert abs(a.last_stamp_ns - b.last_stamp_ns) <= 0.15e9 + 1e9 / fps
+
+
+@pytest.mark.parametrize(("fps", "keep"), [(30, 0.8), (30, 0.5), (15, 0.8)])
+def test_dropped_frames_and_jittered_stamps_change_nothing(fps: float, keep: float) -> None:
+    got = vote(timed(RUNS, fps, keep=keep, jitter=0.3))
+    assert [s.label for s in got] == [POT_GRASP, POT_MOVE]
+
+
+def test_a_blip_is_judged_by_its_duration_not_its_frame_count() -> None:
+    # 0.1 s of another label is noise at any rate: 1 frame at 10 fps, 6 at 60 fps
+    runs: list[tuple[Label, float]] = [(POT_GRASP, 1.0), (BOTTLE_MOVE, 0.1), (POT_GRASP, 1.0), (None, 1.0)]
+    for fps in (10, 60):
+        assert [s.label for s in vote(timed(runs, fps, flip=0), window_s=0, min_duration_s=0.2)] == [
+            POT_GRASP
+        ]
+    # 0.4 s is an execution of its own, at any rate
+    runs[1] = (BOTTLE_MOVE, 0.4)
+    for fps in (10, 60):
+        assert [s.label for s in vote(timed(runs, fps, flip=0), window_s=0, min_duration_s=0.2)] == [
+            POT_GRASP,
+            BOTTLE_MOVE,
+            POT_GRASP,
+        ]
+
+
+def test_an_execution_is_emitted_once_the_delay_in_seconds_has_passed() -> None:
+    voter = ExecutionVoter(window_s=0.5, min_duration_s=0.2)
+    assert voter.delay_s == pytest.approx(0.45)
+    for fps in (10, 30):
+        voter = ExecutionVoter(window_s=0.5, min_duration_s=0.2)
+        stream = timed([(POT_GRASP, 1.0), (None, 2.0)], fps, flip=0)
+        emitted_at = next(t for s, t, lab in stream if voter.push(s, t, lab))
+        last = max(t for s, t, lab in stream if lab is not None)
+        assert 0.45 <= (emitted_at - last) / 1e9 <= 0.45 + 1.5 / fps

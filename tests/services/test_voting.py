@@ -28,7 +28,7 @@ def observation(seq: int, label: Label) -> messages.Observation:
     objects = [messages.ObjectLabel(label=o, score=1.0, box=[10 * i, 0, 8, 8]) for i, o in enumerate(SCENE)]
     return messages.Observation(
         seq=seq,
-        stamp_ns=1_000_000_000 + seq * 33_000_000,
+        stamp_ns=1_000_000_000 + seq * 100_000_000,  # 10 frames/s
         frame_id="camera",
         objects=objects,
         action=label[1] if label else messages.IDLE,
@@ -86,7 +86,7 @@ def test_a_demonstration_gives_its_executions_between_its_marks() -> None:
 
 
 def test_a_mark_is_held_until_its_frame_and_then_closes_the_open_execution() -> None:
-    service = VotingService(window=3, min_frames=3)
+    service = VotingService(window_s=0.2, min_duration_s=0.2)
     assert feed(service, [("demo/control", control(0, "start", -1))])[0][1].command == "start"
     labels = [WATER[0]] * 6 + [WATER[1]] * 6
     early = feed(service, [("observation", observation(i, x)) for i, x in enumerate(labels[:10])])
@@ -100,7 +100,7 @@ def test_a_mark_is_held_until_its_frame_and_then_closes_the_open_execution() -> 
 
 
 def test_a_mark_whose_frame_never_came_goes_before_the_next_frame() -> None:
-    service = VotingService(window=1, min_frames=2)
+    service = VotingService(window_s=0, min_duration_s=0.1)
     feed(service, [("demo/control", control(0, "start", -1))])
     feed(service, [("observation", observation(i, WATER[0])) for i in range(5)])
     assert feed(service, [("demo/control", control(1, "end", 6))]) == []
@@ -112,7 +112,7 @@ def test_a_mark_whose_frame_never_came_goes_before_the_next_frame() -> None:
 
 
 def test_a_new_stream_releases_held_marks_and_restarts_seq_tracking() -> None:
-    service = VotingService(window=1, min_frames=2)
+    service = VotingService(window_s=0, min_duration_s=0.1)
     feed(service, [("demo/control", control(0, "start", -1))])
     feed(service, [("observation", observation(i, WATER[0])) for i in range(5)])
     feed(service, [("demo/control", control(1, "end", 20))])  # frames 5..20 were lost
@@ -125,7 +125,7 @@ def test_a_new_stream_releases_held_marks_and_restarts_seq_tracking() -> None:
 
 
 def test_repeated_and_out_of_order_observations_are_dropped_and_counted() -> None:
-    service = VotingService(window=1, min_frames=2)
+    service = VotingService(window_s=0, min_duration_s=0.1)
     feed(service, [("demo/control", control(0, "start", -1))])
     stream = [observation(i, WATER[0]) for i in (0, 1, 2, 2, 1, 3)] + [observation(4, None)] * 3
     out = feed(service, [("observation", o) for o in stream])
@@ -138,7 +138,7 @@ def test_repeated_and_out_of_order_observations_are_dropped_and_counted() -> Non
 
 
 def test_a_gap_in_seq_numbers_does_not_split_an_execution() -> None:
-    service = VotingService(window=3, min_frames=3)
+    service = VotingService(window_s=0.2, min_duration_s=0.2)
     seqs = [*range(6), *range(30, 36)]
     stream: list[tuple[str, Any]] = [("demo/control", control(0, "start", -1))]
     stream += [("observation", observation(s, WATER[1])) for s in seqs]
@@ -172,9 +172,29 @@ def test_bad_input_is_dropped_or_rejected_and_bad_settings_are_config_errors() -
     assert feed(service, [("observation", unknown)]) == []
     assert service.dropped == {"bad_target": 1, "bad_action": 1} and service.last_seq == 1
     with pytest.raises(ConfigError):
-        VotingService(window=0)
+        VotingService(window_s=-1)
     with pytest.raises(ConfigError):
-        VotingService(min_frames=0)
+        VotingService(min_duration_s=float("nan"))
+
+
+def test_a_stamp_that_goes_backwards_is_dropped_and_counted_but_seen() -> None:
+    service = VotingService(window_s=0, min_duration_s=0.1)
+    feed(service, [("demo/control", control(0, "start", -1))])
+    stream = [observation(i, WATER[0]) for i in range(5)]
+    stream[3] = dataclasses.replace(stream[3], stamp_ns=stream[1].stamp_ns)  # a camera clock step back
+    stream += [observation(i, None) for i in range(5, 8)]
+    out = feed(service, [("observation", o) for o in stream])
+    assert service.dropped == {"stamp_backwards": 1} and service.last_seq == 7
+    (done,) = [m for _, m in out]
+    assert (done.first_seq, done.last_seq, done.frames) == (0, 4, 4)
+
+
+@pytest.mark.parametrize(("flag", "new"), [("--window", "--window-s"), ("--min-frames", "--min-duration-s")])
+def test_the_old_frame_count_flags_fail_with_one_line_naming_the_new_ones(flag: str, new: str) -> None:
+    done = subprocess.run(procmem_cmd("run", "voting", flag, "5"), capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert done.stderr.startswith("procmem: error:") and len(done.stderr.strip().splitlines()) == 1
+    assert "seconds" in done.stderr and f"give {new} SECONDS" in done.stderr
 
 
 def reply_of(bus: Bus, key: str) -> Any:
@@ -188,7 +208,7 @@ def reply_of(bus: Bus, key: str) -> Any:
 @pytest.mark.slow
 def test_the_voting_process_over_the_bus_publishes_each_execution_once_in_order(router, bus_cfg) -> None:  # type: ignore[no-untyped-def]
     stream = demo_stream(WATER, flip_every=7) + demo_stream(WATER[1:])
-    expected = feed(VotingService(window=5, min_frames=4), stream)
+    expected = feed(VotingService(window_s=0.4, min_duration_s=0.3), stream)
     proc = subprocess.Popen(
         procmem_cmd(
             "run",
@@ -197,10 +217,10 @@ def test_the_voting_process_over_the_bus_publishes_each_execution_once_in_order(
             router.endpoint,
             "--namespace",
             "test",
-            "--window",
-            "5",
-            "--min-frames",
-            "4",
+            "--window-s",
+            "0.4",
+            "--min-duration-s",
+            "0.3",
         ),
         stderr=subprocess.PIPE,
         text=True,

@@ -37,8 +37,9 @@ def sim_frame(sim: Simulation, seq: int) -> tuple[Frame, GroundTruth]:
 
 
 def sim_frames(sim: Simulation) -> Iterator[tuple[Frame, GroundTruth]]:
-    """Every frame of the recording, in order, with its ground truth."""
-    for seq in range(len(sim)):
+    """The published frames (every one but the dropped, ``sim.kept``), in order, with their
+    ground truth."""
+    for seq in sim.kept:
         yield sim_frame(sim, seq)
 
 
@@ -80,8 +81,8 @@ def sim_controls(sim: Simulation) -> tuple[list[DemoControl], list[DemoControl]]
     reset for a cue (fewer executions than the task, or ``cue``), none for ``random``."""
     if sim.task is None:
         return [], []
-    first = sim.stamp_ns(0) - 1
-    last_seq = len(sim) - 1
+    first = sim.stamp_ns(sim.kept[0]) - 1
+    last_seq = sim.kept[-1]
     partial = sim.cfg.executions is not None and sim.cfg.executions < len(TASKS[sim.task])
     if sim.cfg.cue or partial:
         return [DemoControl(seq=0, stamp_ns=first, command="reset", task=sim.task, frame_seq=-1)], []

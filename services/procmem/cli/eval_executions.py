@@ -5,7 +5,7 @@ Examples::
     procmem eval executions --recordings 'recordings/train/*.mcap'
     procmem eval executions --recordings 'recordings/train/*.mcap' --flip 0.1 --json
     procmem eval executions --recordings '/tmp/heldout/*.mcap' --source perception
-    procmem eval executions --recordings 'recordings/cue/*.mcap' --window 7 --min-frames 5
+    procmem eval executions --recordings 'recordings/cue/*.mcap' --window-s 0.7 --min-duration-s 0.3
 
 Each recording is run through a fresh voting service in-process (``--source truth``: observations
 built from its GroundTruth, ``--flip P`` giving a fraction P of frames a random wrong label, seeded;
@@ -19,6 +19,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 from typing import Any
+
+from procmem.services.voting_args import add_voting_args
 
 OVERLAPS = (0.10, 0.25, 0.50)
 
@@ -38,8 +40,7 @@ def register(sub: Any) -> None:
         "--flip", type=float, default=0.0, metavar="P", help="fraction of truth frames mislabelled"
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the label flips")
-    p.add_argument("--window", type=int, default=None, help="voting window (default: the service's)")
-    p.add_argument("--min-frames", type=int, default=None, help="voting minimum (default: the service's)")
+    add_voting_args(p)
     p.add_argument("--model", metavar="NPZ", help="perception model for --source perception")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.set_defaults(func=run)
@@ -59,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     paths = sorted(Path(p) for p in glob.glob(args.recordings, recursive=True))
     if not paths:
         raise RecordingError(f"no recordings match {args.recordings!r}")
-    params = {k: v for k, v in (("window", args.window), ("min_frames", args.min_frames)) if v is not None}
+    params = {"window_s": args.window_s, "min_duration_s": args.min_duration_s}
     build = _perception(args.model) if args.source == "perception" else None
     rows = [_evaluate(path, args, params, build) for path in paths]
     counts = {k: [sum(r["f1_counts"][str(k)][i] for r in rows) for i in range(3)] for k in OVERLAPS}
@@ -79,8 +80,8 @@ def run(args: argparse.Namespace) -> int:
         "source": args.source,
         "flip": args.flip,
         "seed": args.seed,
-        "window": service.voter.window,
-        "min_frames": service.voter.min_frames,
+        "window_s": service.voter.window_s,
+        "min_duration_s": service.voter.min_duration_s,
     }
     if args.json:
         print(json.dumps({**setup, "summary": summary, "recordings": rows}, indent=2))
@@ -120,7 +121,7 @@ def _perception(model_path: str | None) -> Any:
     return lambda: [SegmentationService(), RecognitionService(model)]
 
 
-def _evaluate(path: Path, args: argparse.Namespace, params: dict[str, int], build: Any) -> dict[str, Any]:
+def _evaluate(path: Path, args: argparse.Namespace, params: dict[str, float], build: Any) -> dict[str, Any]:
     """Run one recording through voting; its truth and predicted segments and their scores."""
     import zlib
 

@@ -14,6 +14,8 @@ Examples::
     procmem sim --scenario toast-bread --seed 11 --fps 15 --executions 2 --out cue.mcap
     procmem sim --scenario random --seed 3 --fps 15 --distractors 2 --executions 30 --out random.mcap
     procmem sim --scenario pour-bottle --seed 7 --compression none --out fast-replay.mcap
+    procmem sim --scenario pour-bottle --seed 5 --fps 30 --drop 0.2 --distractors 3 --out busy.mcap
+    procmem sim --scenario sort-toys --seed 5 --skin-tone 3 --table-colour 0.2,0.3,0.5 --camera-height 0.5 --out s.mcap
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from procmem.errors import ConfigError
+from procmem.errors import ConfigError, InputError
 
 SIZES = ("320x240", "640x480")
 CHUNK_BYTES = 64 << 20
@@ -65,23 +67,38 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--contact-sheet", type=Path, metavar="PNG", help="write a contact sheet of the four tasks (--seed)"
     )
+    v = p.add_argument_group("stream and scene variation (each drawn from --seed unless given)")
+    v.add_argument(
+        "--drop", type=float, default=0.0, metavar="P", help="drop each frame with probability P (seeded)"
+    )
+    v.add_argument(
+        "--jitter", type=float, default=0.0, metavar="S", help="capture stamps off by up to S seconds"
+    )
+    v.add_argument("--hand-scale", type=float, metavar="S", help="hand and arm size, 1 = average (0.5-1.5)")
+    v.add_argument("--skin-tone", type=float, metavar="T", help="0 lightest to 3 darkest")
+    v.add_argument("--brightness", type=float, metavar="G", help="lighting gain, 1 = average (0.3-2)")
+    v.add_argument("--table-colour", metavar="R,G,B", help="table albedo, each in [0, 1] (default grey)")
+    v.add_argument("--camera-height", type=float, metavar="M", help="camera height above the table (m)")
+    v.add_argument("--camera-pitch", type=float, metavar="DEG", help="degrees the camera looks down")
     p.set_defaults(func=run)
+
+
+def _colour(text: str | None) -> tuple[float, float, float] | None:
+    if text is None:
+        return None
+    try:
+        r, g, b = (float(c) for c in text.split(","))
+    except ValueError:
+        raise ConfigError("--table-colour", text, "give three numbers R,G,B in [0, 1]") from None
+    return r, g, b
 
 
 def sim_config(args: argparse.Namespace) -> Any:
     """The SimConfig of the parsed flags (ConfigError on a bad value)."""
-    from procmem.core.sim import SCENARIOS, SimConfig
+    from procmem.core.sim import SimConfig
 
-    if args.scenario not in SCENARIOS:
-        raise ConfigError("scenario", args.scenario, f"use one of {', '.join(SCENARIOS)}")
-    if not args.fps > 0:
-        raise ConfigError("fps", args.fps, "must be positive")
-    if args.distractors < 0 or (args.executions is not None and args.executions < 1):
-        raise ConfigError("count", (args.distractors, args.executions), "distractors >= 0, executions >= 1")
-    if not (args.noise >= 0 and args.colour_noise >= 0):
-        raise ConfigError("noise", (args.noise, args.colour_noise), "must be >= 0")
     w, h = (int(v) for v in args.size.split("x"))
-    return SimConfig(
+    cfg = SimConfig(
         args.scenario,
         args.seed,
         w,
@@ -92,7 +109,20 @@ def sim_config(args: argparse.Namespace) -> Any:
         args.colour_noise,
         args.executions,
         cue=args.cue,
+        drop=args.drop,
+        jitter=args.jitter,
+        hand_scale=args.hand_scale,
+        skin_tone=args.skin_tone,
+        brightness=args.brightness,
+        table=_colour(args.table_colour),
+        camera_height=args.camera_height,
+        camera_pitch=args.camera_pitch,
     )
+    try:
+        cfg.validate()
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    return cfg
 
 
 def run(args: argparse.Namespace) -> int:
@@ -107,7 +137,10 @@ def run(args: argparse.Namespace) -> int:
     if args.out is None:
         raise ConfigError("--out", None, "give the output file")
     cfg = sim_config(args)
-    n = write_simulation(cfg, args.out, args.namespace, args.compression)
+    try:
+        n = write_simulation(cfg, args.out, args.namespace, args.compression)
+    except ValueError as exc:  # a camera pose the sensor cannot see the table from
+        raise InputError(str(exc)) from None
     print(
         f"{args.out}: {n} frames of {cfg.scenario} (seed {cfg.seed}, {cfg.width}x{cfg.height} at {cfg.fps:g} fps)"
     )
@@ -144,7 +177,7 @@ def write_simulation(cfg: Any, out: Path, namespace: str = "default", compressio
         raise RecordingError(f"cannot write {out}: {exc.strerror}") from None
     finally:
         tmp.unlink(missing_ok=True)
-    return len(sim)
+    return len(sim.kept)
 
 
 def write_sheet(path: Path, seed: int) -> int:

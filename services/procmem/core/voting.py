@@ -3,13 +3,16 @@
 Recognition flickers frame to frame; the memory needs one clean execution per thing the person did
 (paper Section III-B: "selecting the most frequently occurred execution"). Two votes live here:
 
-* ``ExecutionVoter``: streaming, frame level. A centred majority over a sliding window of ``window``
-  frames smooths the labels, then a run shorter than ``min_frames`` smoothed frames is noise and is
-  absorbed by the execution it interrupts. An execution ends when the smoothed label changes (other
-  action or object, idle, hand out of view) for at least ``min_frames`` frames, so each is emitted once.
+* ``ExecutionVoter``: streaming, frame level. A centred majority over the frames whose capture
+  stamps lie within ``window_s`` seconds around each frame smooths the labels, then a run of
+  smoothed labels lasting less than ``min_duration_s`` (first to last stamp) is noise and is
+  absorbed by the execution it interrupts. An execution ends when the smoothed label changes
+  (other action or object, idle, hand out of view) for at least ``min_duration_s``, so each is
+  emitted once. Every duration is in seconds of capture time, so the voter behaves the same at
+  any frame rate and through dropped frames.
 * ``vote_sequences``: sequence level (docs/memory.md, "Voting"), used to consolidate demonstrations.
 
-Pure: no clocks, no I/O. Frames are counted as received, so missing seq numbers do not split anything.
+Pure: no clocks, no I/O. Missing frames (seq or stamp gaps) do not split anything.
 """
 
 from __future__ import annotations
@@ -23,9 +26,12 @@ Pair = tuple[str, str]
 Label = Pair | None
 """A frame's label; None is idle (no action, or the hand acts on nothing or is out of view)."""
 
-DEFAULT_WINDOW = 5
-DEFAULT_MIN_FRAMES = 3
-"""Chosen by measurement (docs/voting.md): ``procmem eval executions`` over window x min-frames."""
+DEFAULT_WINDOW_S = 0.5
+DEFAULT_MIN_DURATION_S = 0.2
+"""Chosen by measurement (docs/voting.md): ``procmem eval executions`` over window x minimum."""
+SLACK_NS = 1_000_000
+"""Stamps within 1 ms of a window's edge count as inside it (stamps of a 30 fps camera are
+whole nanoseconds, so 0.2 s is 6 frame periods to within rounding)."""
 
 
 def vote_sequences(sequences: Sequence[Sequence[Sequence[str]]]) -> list[Pair]:
@@ -105,22 +111,32 @@ Frame = tuple[int, int, Label]
 class ExecutionVoter:
     """Streaming frame-level voter: ``push`` each frame's label, get the executions that ended.
 
-    Smoothing is a centred window: frame t is labelled by the majority of the ``window`` received
-    frames around it, a tie keeping the previous smoothed label (no evidence of a change). Being
-    centred, decisions lag ``(window - 1) // 2`` frames and boundaries do not shift.
-    A smoothed run shorter than ``min_frames`` is absorbed by the execution in progress.
-    ``flush`` ends the stream (a demonstration mark): the open execution is emitted and the windows
-    start afresh, so no vote spans a mark.
+    Smoothing is a centred window in time: frame t is labelled by the majority of the received
+    frames stamped within ``window_s / 2`` of it, a tie keeping the previous smoothed label (no
+    evidence of a change). Being centred, a frame is decided once the frames of its window are in
+    (the next frame, expected one frame interval after the latest, would fall outside it), and
+    boundaries do not shift. A smoothed run lasting
+    less than ``min_duration_s`` is absorbed by the execution in progress. ``flush`` ends the
+    stream (a demonstration mark): the open execution is emitted and the windows start afresh, so
+    no vote spans a mark. Stamps must increase (the service drops and counts those that do not).
     """
 
-    def __init__(self, *, window: int = DEFAULT_WINDOW, min_frames: int = DEFAULT_MIN_FRAMES) -> None:
-        if window < 1 or min_frames < 1:
-            raise ValueError("window and min_frames must be >= 1")
-        self.window = window
-        self.min_frames = min_frames
-        self._ahead = (window - 1) // 2
-        self._behind = window - 1 - self._ahead
+    def __init__(
+        self, *, window_s: float = DEFAULT_WINDOW_S, min_duration_s: float = DEFAULT_MIN_DURATION_S
+    ) -> None:
+        if not window_s >= 0 or not min_duration_s >= 0:
+            raise ValueError("window_s and min_duration_s must be >= 0 seconds")
+        self.window_s = window_s
+        self.min_duration_s = min_duration_s
+        self._half_ns = round(window_s * 5e8)
+        self._min_ns = round(min_duration_s * 1e9) - SLACK_NS
         self._reset()
+
+    @property
+    def delay_s(self) -> float:
+        """How long after an execution's last frame it is emitted, at the least: the window's
+        lookahead plus the minimum duration of what follows."""
+        return self.window_s / 2 + self.min_duration_s
 
     def _reset(self) -> None:
         self._recent: collections.deque[Frame] = collections.deque()
@@ -132,10 +148,15 @@ class ExecutionVoter:
         self._pending_label: Label = None
 
     def push(self, seq: int, stamp_ns: int, label: Label) -> list[Segment]:
-        """One received frame (in seq order; gaps allowed). Returns the executions it ended."""
+        """One received frame (stamps increasing; gaps allowed). Returns the executions it ended."""
+        # the next frame is expected one interval on: frames whose window ends before it are decided
+        step = stamp_ns - self._recent[-1][1] if self._recent else 0
         self._recent.append((seq, stamp_ns, label))
         out: list[Segment] = []
-        while self._next < len(self._recent) and len(self._recent) - 1 - self._next >= self._ahead:
+        while (
+            self._next < len(self._recent)
+            and stamp_ns + step - self._recent[self._next][1] > self._half_ns + SLACK_NS
+        ):
             out += self._smooth_next()
         return out
 
@@ -152,17 +173,19 @@ class ExecutionVoter:
         return out
 
     def _smooth_next(self) -> list[Segment]:
-        i = self._next
-        lo, hi = max(0, i - self._behind), min(len(self._recent), i + self._ahead + 1)
-        counts = collections.Counter(self._recent[j][2] for j in range(lo, hi))
+        seq, stamp, raw = self._recent[self._next]
+        while stamp - self._recent[0][1] > self._half_ns + SLACK_NS:
+            self._recent.popleft()
+            self._next -= 1
+        counts: collections.Counter[Label] = collections.Counter()
+        for _, t, label in self._recent:
+            if t - stamp > self._half_ns + SLACK_NS:
+                break
+            counts[label] += 1
         best = max(counts.values())
-        seq, stamp, raw = self._recent[i]
         tied = [x for x in counts if counts[x] == best]
         smoothed = self._smoothed = tied[0] if len(tied) == 1 else self._smoothed
         self._next += 1
-        while self._next > self._behind:
-            self._recent.popleft()
-            self._next -= 1
         return self._segment(seq, stamp, raw, smoothed)
 
     def _segment(self, seq: int, stamp: int, raw: Label, smoothed: Label) -> list[Segment]:
@@ -174,7 +197,7 @@ class ExecutionVoter:
             self._absorb_pending()
             self._pending_label = smoothed
         self._pending.append((seq, stamp, raw))
-        if len(self._pending) < self.min_frames:
+        if self._pending[-1][1] - self._pending[0][1] < self._min_ns:
             return []
         done = self._open.segment()
         self._open = _Run(self._pending_label)

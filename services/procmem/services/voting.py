@@ -3,14 +3,18 @@
 Examples::
 
     procmem run voting                              # defaults measured in docs/voting.md
-    procmem run voting --window 7 --min-frames 5 --namespace lab
+    procmem run voting --window-s 0.7 --min-duration-s 0.3 --namespace lab
+
+Durations are seconds of capture time (the observations' stamps), so the same settings hold at
+any frame rate and through dropped frames. The old frame-count flags (``--window``,
+``--min-frames``) are refused with a line saying what to give instead.
 
 Each Execution is published once, when it has ended. A DemoControl is held until the observation
 of its ``frame_seq`` has been processed, then the open execution is closed and published and the
 mark is forwarded on ``execution/demo``: the memory sees a demonstration's boundaries exactly where
 they were. A mark with ``frame_seq`` -1 starts a new stream (seq numbering restarts). Observations
-repeated or out of order, or with a target outside its objects, are dropped and counted; gaps in
-seq numbers are fine.
+repeated or out of order, stamped no later than the previous one, or with a target outside its
+objects, are dropped from the vote and counted; gaps in seq numbers and stamps are fine.
 """
 
 from __future__ import annotations
@@ -23,12 +27,15 @@ from typing import Any
 
 from procmem.adapters.observations import observed_label
 from procmem.core.gaps import DEFAULT_MAX_GAP_S, GapTracker
-from procmem.core.voting import DEFAULT_MIN_FRAMES, DEFAULT_WINDOW, ExecutionVoter, Segment
+from procmem.core.voting import DEFAULT_MIN_DURATION_S, DEFAULT_WINDOW_S, ExecutionVoter, Segment
 from procmem.errors import ConfigError, SchemaError
 from procmem.services.service import Output, Service
+from procmem.services.voting_args import add_voting_args
 from procmem.wire import keys, messages, streams
 
 log = logging.getLogger(__name__)
+MAX_SECONDS = 10.0
+"""Longest window or minimum duration accepted (no execution lasts that long)."""
 
 
 class VotingService(Service):
@@ -41,19 +48,21 @@ class VotingService(Service):
     def __init__(
         self,
         *,
-        window: int = DEFAULT_WINDOW,
-        min_frames: int = DEFAULT_MIN_FRAMES,
+        window_s: float = DEFAULT_WINDOW_S,
+        min_duration_s: float = DEFAULT_MIN_DURATION_S,
         max_gap_s: float = DEFAULT_MAX_GAP_S,
     ) -> None:
         if not max_gap_s >= 0:
             raise ConfigError("--max-gap-s", max_gap_s, "must be >= 0")
-        if window < 1:
-            raise ConfigError("--window", window, "must be >= 1")
-        if min_frames < 1:
-            raise ConfigError("--min-frames", min_frames, "must be >= 1")
-        self.voter = ExecutionVoter(window=window, min_frames=min_frames)
+        if not 0 <= window_s <= MAX_SECONDS:
+            raise ConfigError("--window-s", window_s, f"must be 0-{MAX_SECONDS} seconds")
+        if not 0 <= min_duration_s <= MAX_SECONDS:
+            raise ConfigError("--min-duration-s", min_duration_s, f"must be 0-{MAX_SECONDS} seconds")
+        self.voter = ExecutionVoter(window_s=window_s, min_duration_s=min_duration_s)
         self.last_seq = -1
         """Seq of the last observation processed in the current stream (the ack watermark)."""
+        self.last_stamp_ns: int | None = None
+        """Stamp of the last observation voted on in the current stream."""
         self.held: collections.deque[messages.DemoControl] = collections.deque()
         self.controls = 0
         self.emitted = 0
@@ -68,18 +77,7 @@ class VotingService(Service):
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
-        parser.add_argument(
-            "--window",
-            type=int,
-            default=DEFAULT_WINDOW,
-            help=f"majority window, frames (default {DEFAULT_WINDOW})",
-        )
-        parser.add_argument(
-            "--min-frames",
-            type=int,
-            default=DEFAULT_MIN_FRAMES,
-            help=f"shortest execution, frames; shorter runs are noise (default {DEFAULT_MIN_FRAMES})",
-        )
+        add_voting_args(parser)
         parser.add_argument(
             "--max-gap-s",
             type=float,
@@ -90,7 +88,7 @@ class VotingService(Service):
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> VotingService:
-        return cls(window=args.window, min_frames=args.min_frames, max_gap_s=args.max_gap_s)
+        return cls(window_s=args.window_s, min_duration_s=args.min_duration_s, max_gap_s=args.max_gap_s)
 
     def handle(self, key: str, msg: messages.Observation | messages.DemoControl) -> list[Output]:
         if isinstance(msg, messages.Observation):
@@ -113,7 +111,11 @@ class VotingService(Service):
         if self.in_demo:
             self.gaps.observe(obs.seq, obs.stamp_ns)
         try:
-            out += self._publish(self.voter.push(obs.seq, obs.stamp_ns, observed_label(obs)))
+            label = observed_label(obs)
+            if self.last_stamp_ns is not None and obs.stamp_ns <= self.last_stamp_ns:
+                raise SchemaError("Observation", "stamp not after the previous frame's", "stamp_backwards")
+            out += self._publish(self.voter.push(obs.seq, obs.stamp_ns, label))
+            self.last_stamp_ns = obs.stamp_ns
         except SchemaError as exc:  # seen but unusable: a missing frame for the vote, not for the marks
             self._drop(exc.kind, obs.seq)
         self.last_seq = obs.seq
@@ -170,6 +172,7 @@ class VotingService(Service):
         out: list[Output] = []
         while self.held and ready(self.held[0]):
             out += self._publish(self.voter.flush())
+            self.last_stamp_ns = None
             mark = self.held.popleft()
             if mark.command == "end" and self.in_demo and self.gaps.missing:
                 out.append((keys.EXECUTION_GAPS, self._missing(mark)))
@@ -223,7 +226,7 @@ class VotingService(Service):
         self.dropped[kind] += 1
         if self.dropped[kind] == 1:
             log.warning(
-                "voting: dropped an observation %s (seq %d <= %d); counting further ones",
+                "voting: dropped an observation (%s, seq %d, last seq %d); counting further ones",
                 kind,
                 seq,
                 self.last_seq,

@@ -47,8 +47,11 @@ class Renderer:
     """Renders instances for one camera; the table and floor are ray cast once, and the objects
     standing still are cached as a layer until one of them moves."""
 
-    def __init__(self, camera: Camera, light_dir: np.ndarray, ambient: float = 0.45) -> None:
+    def __init__(
+        self, camera: Camera, light_dir: np.ndarray, ambient: float = 0.45, table: Material = TABLE
+    ) -> None:
         self.camera = camera
+        self.table = table
         light = np.asarray(light_dir, np.float64)
         self.light_cam = (camera.rot @ (light / np.linalg.norm(light))).astype(np.float32)
         self.ambient = ambient
@@ -72,7 +75,7 @@ class Renderer:
         py = cam.centre[1] + t_table * world[..., 1]
         on = down & (np.abs(px) < TABLE_HALF_X) & (py > TABLE_NEAR_Y) & (py < TABLE_FAR_Y)
         up_shade = self.ambient + (1 - self.ambient) * max(0.0, float(cam.rot.T[2] @ self.light_cam))
-        albedo = TABLE.albedo(px[on], py[on], np.zeros(int(on.sum())), np.zeros(int(on.sum())))
+        albedo = self.table.albedo(px[on], py[on], np.zeros(int(on.sum())), np.zeros(int(on.sum())))
         z[on] = t_table[on]
         rgb[on] = albedo * up_shade
         floor = down & ~on

@@ -82,7 +82,8 @@ class Script:
 
     # -- bookkeeping -------------------------------------------------------------------------
     def _frames(self, timing: str) -> int:
-        return max(3, round(BASE_SECONDS[timing] * self.rng.uniform(0.85, 1.2) * self.fps))
+        """Frames of one segment: its duration in seconds at the frame rate (at least one)."""
+        return max(1, round(BASE_SECONDS[timing] * self.rng.uniform(0.85, 1.2) * self.fps))
 
     def _segment(
         self,
