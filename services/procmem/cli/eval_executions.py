@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     if not paths:
         raise RecordingError(f"no recordings match {args.recordings!r}")
     params = {"window_s": args.window_s, "min_duration_s": args.min_duration_s}
-    build = _perception(args.model) if args.source == "perception" else None
+    build = perception_services(args.model) if args.source == "perception" else None
     rows = [_evaluate(path, args, params, build) for path in paths]
     counts = {k: [sum(r["f1_counts"][str(k)][i] for r in rows) for i in range(3)] for k in OVERLAPS}
     summary = {
@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
             f"{mark} {r['path']}: edit {r['edit']:.3f}, {len(r['executions'])}/{len(r['truth'])} executions"
         )
         if not r["exact"]:
-            print(f"    truth:     {_pairs(r['truth'])}\n    predicted: {_pairs(r['executions'])}")
+            print(f"    truth:     {pairs(r['truth'])}\n    predicted: {pairs(r['executions'])}")
     print(
         f"exact {summary['exact']}/{summary['recordings']} ({summary['exact_fraction']:.1%}), "
         f"edit {summary['edit']:.4f}, frames right before voting {summary['frame_accuracy']:.1%}, "
@@ -103,11 +103,11 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _pairs(segments: list[list[Any]]) -> str:
+def pairs(segments: list[list[Any]]) -> str:
     return " ".join(f"{o}:{a}" for (o, a), _, _ in segments) or "-"
 
 
-def _perception(model_path: str | None) -> Any:
+def perception_services(model_path: str | None) -> Any:
     """A factory of fresh (segmentation, recognition) services, the model loaded once."""
     from procmem.errors import InputError
 
@@ -127,41 +127,55 @@ def _evaluate(path: Path, args: argparse.Namespace, params: dict[str, float], bu
 
     import numpy as np
 
-    from procmem.core import voting as core
-    from procmem.errors import RecordingError
     from procmem.recording.reader import open_recording
-    from procmem.services.pipeline import InProcessPipeline
-    from procmem.services.voting import VotingService
-    from procmem.wire import codec, keys, messages
+    from procmem.wire import codec, keys
 
     rng = np.random.default_rng([args.seed, zlib.crc32(path.name.encode())])
+    wanted = {keys.TRUTH.suffix, keys.DEMO_CONTROL.suffix} | ({keys.FRAME.suffix} if build else set())
+
+    def stream() -> Any:
+        with open_recording(path) as rec:
+            for m in rec.messages():
+                suffix = m.key.split("/", 2)[2] if m.key.count("/") >= 2 else m.key
+                if suffix in wanted:
+                    yield suffix, codec.decode(m.payload, m.encoding)
+
+    return evaluate_stream(str(path), stream(), params, build, args.flip, rng)
+
+
+def evaluate_stream(
+    name: str, stream: Any, params: dict[str, float], build: Any, flip: float = 0.0, rng: Any = None
+) -> dict[str, Any]:
+    """Score the voted executions of a stream of (key suffix, message): frames (through fresh
+    perception services from ``build``, if given), their ground truth (observations from it
+    otherwise, a share ``flip`` mislabelled with ``rng``) and demonstration marks."""
+    from procmem.core import voting as core
+    from procmem.errors import RecordingError
+    from procmem.services.pipeline import InProcessPipeline
+    from procmem.services.voting import VotingService
+    from procmem.wire import keys, messages
+
     services = [*(build() if build else []), VotingService(**params)]
     pipeline = InProcessPipeline(services)
     truth: list[messages.GroundTruth] = []
     marks: list[messages.DemoControl] = []
     observed: list[messages.Observation] = []
     out: list[Any] = []
-    wanted = {keys.TRUTH.suffix, keys.DEMO_CONTROL.suffix} | ({keys.FRAME.suffix} if build else set())
-    with open_recording(path) as rec:
-        for m in rec.messages():
-            suffix = m.key.split("/", 2)[2] if m.key.count("/") >= 2 else m.key
-            if suffix not in wanted:
-                continue
-            msg = codec.decode(m.payload, m.encoding)
-            if isinstance(msg, messages.GroundTruth):
-                truth.append(msg)
-                if build is None:
-                    obs = _observation(msg, args.flip, rng)
-                    observed.append(obs)
-                    out += pipeline.feed(keys.OBSERVATION.suffix, obs)
-            elif isinstance(msg, messages.DemoControl):
-                marks.append(msg)
-                out += pipeline.feed(suffix, msg)
-            else:
-                out += pipeline.feed(suffix, msg)
+    for suffix, msg in stream:
+        if isinstance(msg, messages.GroundTruth):
+            truth.append(msg)
+            if build is None:
+                obs = _observation(msg, flip, rng)
+                observed.append(obs)
+                out += pipeline.feed(keys.OBSERVATION.suffix, obs)
+        elif isinstance(msg, messages.DemoControl):
+            marks.append(msg)
+            out += pipeline.feed(suffix, msg)
+        elif build is not None:
+            out += pipeline.feed(suffix, msg)
     pipeline.close()
     if not truth:
-        raise RecordingError(f"{path}: no ground truth on procmem/*/truth")
+        raise RecordingError(f"{name}: no ground truth on procmem/*/truth")
     observed += [p.msg for p in out if p.key == keys.OBSERVATION.suffix]
     executions = [p.msg for p in out if p.key == keys.EXECUTION.suffix]
     forwarded = [p.msg for p in out if p.key == keys.EXECUTION_DEMO.suffix]
@@ -170,7 +184,7 @@ def _evaluate(path: Path, args: argparse.Namespace, params: dict[str, float], bu
     labels = [s[0] for s in predicted]
     truth_labels = [s[0] for s in expected]
     return {
-        "path": str(path),
+        "path": name,
         "truth": [[list(lab), a, b] for lab, a, b in expected],
         "executions": [[list(lab), a, b] for lab, a, b in predicted],
         "vote_share": [e.vote_share for e in executions],
