@@ -2,8 +2,8 @@ import numpy as np
 
 from procmem.core.actions import (
     EXTRA,
-    LONG,
-    LOST_FRAMES,
+    LONG_S,
+    LOST_S,
     RAW,
     ActionTracker,
     box_overlap,
@@ -13,6 +13,8 @@ from procmem.core.actions import (
 from procmem.core.hypotheses import Hypotheses, Hypothesis
 
 PATCH = np.zeros((32, 32), np.uint8)
+FPS = 10  # the frames below are 0.1 s apart unless a test says otherwise
+LOST_FRAMES = round(LOST_S * FPS)
 PLANE = [0.0, -1.0, 0.0, 0.5]  # table 0.5 m below the camera; "up" is -y
 
 
@@ -83,7 +85,7 @@ def test_long_window_keeps_a_lift_after_the_hand_comes_to_rest():
     long = last[RAW:]
     assert abs(long[0] - 0.09) < 1e-9 and abs(long[1] - 0.09) < 1e-9 and long[2] == 0.0  # risen 9 cm
     assert abs(long[3] - 0.3) < 1e-9 and long[5] == 0.0  # peak 3 cm per 0.1 s; still over the last 3
-    assert abs(long[-1] - len(ups) / LONG) < 1e-9
+    assert abs(long[-1] - len(ups) / (LONG_S * FPS)) < 1e-9  # the share of the second covered
 
 
 def test_a_held_object_stays_the_target_when_another_comes_nearer():
@@ -236,3 +238,38 @@ def test_a_carried_object_left_where_it_was_is_released_not_lost():
     f = frame(6, [0.38, y, 1.0], [put, other])
     assert tracker.choose_target(f) == 1
     assert tracker.target_label(cup) == 1  # not a stand-in for the bottle
+
+
+def motion(fps: float, keep: float = 1.0) -> list[Hypotheses]:
+    """2 s of a hand reaching 20 cm right with minimum-jerk timing, lifting an object for the
+    second half, seen at ``fps`` with a seeded share ``1 - keep`` of the frames dropped."""
+    rng = np.random.default_rng(3)
+    out = []
+    for seq in range(int(2 * fps) + 1):
+        t = seq / fps
+        s = min(t / 2, 1.0)
+        x = 0.2 * s**3 * (10 - 15 * s + 6 * s * s)
+        y = 0.3 - 0.06 * max(0.0, t - 1.0)
+        if rng.random() < keep or seq == int(2 * fps):
+            obj = hyp([100, 100, 20, 20], [x + 0.06, y, 1.0])
+            out.append(frame(seq, [x, y, 1.0], [obj], stamp_ns=round(t * 1e9)))
+    return out
+
+
+def last_features(frames: list[Hypotheses]) -> np.ndarray:
+    tracker = ActionTracker()
+    feats = None
+    for f in frames:
+        k = tracker.choose_target(f)
+        tracker.target_label(np.array([1.0, 0.0]))
+        feats = tracker.features(f, k)
+    assert feats is not None
+    return feats
+
+
+def test_the_features_measure_seconds_so_frame_rate_and_drops_leave_them_alone():
+    at10 = last_features(motion(10))
+    for fps, keep in ((30, 1.0), (60, 1.0), (30, 0.7), (15, 0.8)):
+        got = last_features(motion(fps, keep))
+        # speeds, windowed changes, heights, the long window: the same motion gives the same values
+        assert np.allclose(got, at10, atol=0.03), (fps, keep, np.round(got - at10, 3))

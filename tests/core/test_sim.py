@@ -181,6 +181,7 @@ def test_the_variation_settings_change_what_they_name() -> None:
     bgr1, depth1, _ = table.images(0)
     on_table = r0.ids == 0
     assert np.array_equal(depth0, depth1)  # colour only
+
     def blue(bgr: np.ndarray) -> float:
         return float(np.mean(bgr[on_table][:, 0].astype(float) - bgr[on_table][:, 2]))
 

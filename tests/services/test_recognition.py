@@ -60,6 +60,25 @@ def test_the_action_prior_of_the_target_class_weighs_the_forest():
     assert [o.objects for o in weighed] == [o.objects for o in plain]
 
 
+def test_a_frame_stamped_before_the_previous_one_is_counted_and_leaves_the_history_alone():
+    first = _hypotheses()[0]
+    near = first.objects[0]
+    hyps = []
+    for i in range(6):  # a hand moving 5 cm a frame next to the first object, 0.1 s apart
+        c = [near.centroid[0] + 0.05 * i, near.centroid[1], near.centroid[2]]
+        hand = dataclasses.replace(near, centroid=c)
+        hyps.append(dataclasses.replace(first, seq=i, stamp_ns=first.stamp_ns + i * 10**8, hand=hand))
+    clean = RecognitionService(tiny_model())
+    expected = [clean.handle("hypotheses", h)[0][1] for h in hyps[:3] + hyps[4:]]
+    service = RecognitionService(tiny_model())
+    back = dataclasses.replace(hyps[3], stamp_ns=hyps[1].stamp_ns)  # the camera's clock stepped back
+    got = [service.handle("hypotheses", h)[0][1] for h in [*hyps[:3], back, *hyps[4:]]]
+    assert service.recognizer.dropped == {"stamp_backwards": 1}
+    assert got[3].action == "idle" and got[3].target is None and len(got[3].objects) == len(back.objects)
+    assert got[:3] + got[4:] == expected  # the frames after it as if it never came
+    validate_message(got[3])
+
+
 def test_model_round_trip_and_clear_errors(tmp_path):
     model = tiny_model()
     path = tmp_path / "m.npz"

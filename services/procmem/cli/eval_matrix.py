@@ -92,18 +92,19 @@ _BUILD: Any = None
 
 def evaluate(job: tuple[Cell, int, str, dict[str, float]]) -> dict[str, Any]:
     """One rendered demonstration through perception and voting, scored."""
+    from procmem.adapters.sim import sim_controls, sim_frames
     from procmem.cli.eval_executions import evaluate_stream
     from procmem.core.sim import SimConfig, Simulation
     from procmem.wire import keys
 
     cell, seed, task, params = job
     sim = Simulation(SimConfig(task, seed, fps=cell.fps, distractors=cell.distractors, drop=cell.drop))
-    before, after = sim.controls()
+    before, after = sim_controls(sim)
 
     def stream() -> Any:
         for mark in before:
             yield keys.DEMO_CONTROL.suffix, mark
-        for frame, truth in sim.frames():
+        for frame, truth in sim_frames(sim):
             yield keys.FRAME.suffix, frame
             yield keys.TRUTH.suffix, truth
         for mark in after:

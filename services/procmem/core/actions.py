@@ -26,12 +26,21 @@ import numpy as np
 
 from procmem.core.hypotheses import Hypotheses, Hypothesis
 
-FEATURE_VERSION = 3
+FEATURE_VERSION = 4
 """Bumped whenever the action or object feature layout or the model's arrays change; models
-record it (3: the action prior and the carried path)."""
-WINDOW = 5
-"""Frames over which the windowed velocities and changes are taken."""
-DEFAULT_DT = 1.0 / 30.0
+record it (4: every window in seconds of capture time)."""
+STEP_S = 0.1
+"""The hand's speed is its displacement since the frame at least this long ago (the previous
+frame at 10 frames/s), so its noise does not grow with the frame rate."""
+WINDOW_S = 0.5
+"""Span (s) of the windowed velocities and changes."""
+LONG_S = 1.0
+"""Span (s) of the long-window features: a carry's lift, a reach's peak speed, a put-down's
+descent stay visible after the hand has come to rest."""
+RECENT_S = 0.3
+"""Span (s) of the "recent" peak and lowest speeds inside the long window."""
+SLACK_S = 0.002
+"""Stamps within 2 ms of a span's edge count as on it (camera stamps jitter)."""
 LOOKAHEAD = 0.3
 """Seconds ahead at which the hand's position picks the object it reaches for."""
 HOLD_DISTANCE = 0.10
@@ -44,8 +53,8 @@ RELEASE_DISTANCE = 0.10
 tilted object's centroid swings away from the still hand, or it merges with what it is tilted
 over. Without the carry condition a slow grasp approach kept objects it passed."""
 RELEASE_SPEED = 0.3
-CARRIED_STEP = 0.01
-"""Hand motion (m) in one frame with the held object followed that makes it carried."""
+CARRIED_SPEED = 0.1
+"""Hand speed (m/s) with the held object followed that makes it carried."""
 QVGA_FOCAL = 285.17
 """The sim camera's focal length at 320x240 (PrimeSense Carmine); the unit of ``metric_size``."""
 QVGA_WIDTH = 320
@@ -54,16 +63,14 @@ SIZE_MIN_DEPTH = 0.05
 """Metres: the least depth ``metric_size`` scales by (a centroid without depth still has a size)."""
 NO_TARGET_DISTANCE = 0.5
 """Hand-object distance (m) in the features when there is no target: beyond any held object."""
-LOST_FRAMES = 30
-"""Frames (3 s at 10 fps) for which a carried object that vanished keeps its class aside for
-when it reappears (a lifted bottle joins the arm's region or hides behind the hand for a whole
-move); chosen by measurement (docs/perception.md)."""
+LOST_S = 3.0
+"""Seconds for which a carried object that vanished keeps its class aside for when it
+reappears (a lifted bottle joins the arm's region or hides behind the hand for a whole move)."""
 FOLLOW_DISTANCE = 0.05
 """How far (m) a held object's centroid may be from where it was, or was carried to, a frame later."""
+HISTORY = 512
+"""Most frames kept (the long window at 60 frames/s is 60; this bounds memory on odd stamps)."""
 
-LONG = 10
-"""Frames of history for the long-window features (1 s at 10 fps): a carry's lift, a reach's
-peak speed, a put-down's descent stay visible after the hand has come to rest."""
 RAW = 16
 LONG_FEATURES = 10
 EXTRA = RAW + LONG_FEATURES
@@ -132,10 +139,14 @@ def metric_size(h: Hypothesis, image_width: int) -> float:
 
 
 class ActionTracker:
-    """Per-stream history; ``features`` gives the kinematic part of one frame's action feature."""
+    """Per-stream history; ``features`` gives the kinematic part of one frame's action feature.
+
+    Every span is seconds of capture time (the frames' stamps): the same motion gives the same
+    features at 5 or 60 frames/s and across dropped frames. Stamps must increase within a stream
+    (``Recognizer`` drops and counts frames whose stamp does not)."""
 
     def __init__(self) -> None:
-        self._past: deque[_Past] = deque(maxlen=LONG)
+        self._past: deque[_Past] = deque(maxlen=HISTORY)
         self._carried_step = self._standin = False  # set afresh by every choose_target
         self._track: np.ndarray | None = None
         self._lost: np.ndarray | None = None
@@ -144,21 +155,39 @@ class ActionTracker:
     def reset(self) -> None:
         """Forget the stream (seq went backwards: a new recording or a restarted camera)."""
         self._past.clear()
-        self._last_seq = -1
+        self.last_seq = -1
+        """Seq of the last frame ``features`` took (-1 at a stream's start)."""
+        self.last_stamp_ns: int | None = None
+        """Stamp of the last frame the history holds (None at a stream's start)."""
         self._continued = self._resumed = False
         self._track = self._lost = None
-        self._lost_seq = -1
+        self._lost_stamp = 0
         self._path = self._lost_path = 0.0
+        self._path_from: tuple[int, np.ndarray] | None = None
+
+    def _before(self, stamp_ns: int, span_s: float) -> _Past | None:
+        """The latest past frame at least ``span_s`` before ``stamp_ns``, else the oldest kept."""
+        limit = stamp_ns - round((span_s - SLACK_S) * 1e9)
+        for p in reversed(self._past):
+            if p.stamp_ns <= limit:
+                return p
+        return self._past[0] if self._past else None
+
+    def _speed(self, hyps: Hypotheses) -> float:
+        """The hand's speed (m/s) since the frame ``STEP_S`` before ``hyps`` (0 without one)."""
+        ref = self._before(hyps.stamp_ns, STEP_S)
+        if ref is None or hyps.hand is None:
+            return 0.0
+        return float(np.linalg.norm(np.asarray(hyps.hand.centroid) - ref.hand)) / _span(hyps.stamp_ns, ref)
 
     def velocity(self, hyps: Hypotheses) -> np.ndarray | None:
         """The hand's velocity over the window up to ``hyps`` (m/s), None without history."""
         hand = hyps.hand
-        if hand is None or not self._past or hyps.seq <= self._last_seq:
+        if hand is None or not self._past or hyps.seq <= self.last_seq:
             return None
-        first = self._past[-min(WINDOW, len(self._past))]
-        span = (hyps.stamp_ns - first.stamp_ns) * 1e-9
-        span = span if span > 0 else DEFAULT_DT * min(WINDOW, len(self._past))
-        return (np.asarray(hand.centroid, np.float64) - first.hand) / span
+        first = self._before(hyps.stamp_ns, WINDOW_S)
+        assert first is not None
+        return (np.asarray(hand.centroid, np.float64) - first.hand) / _span(hyps.stamp_ns, first)
 
     def choose_target(self, hyps: Hypotheses) -> int | None:
         """The acted-on object: the one held in the previous frame if one is where the hand
@@ -176,40 +205,39 @@ class ActionTracker:
 
         When the carried object vanishes (no hypothesis where it was carried nor where it was,
         and the nearest is not within holding reach: a lifted bottle joins the arm's region, or
-        hides behind the hand; one left where it was is released), its accumulated class is kept aside for ``LOST_FRAMES``: the object the hand
-        nears meanwhile stands in for it under that class, and the first new target within
-        holding reach resumes its track (and counts as carried).
+        hides behind the hand; one left where it was is released), its accumulated class is kept
+        aside for ``LOST_S`` seconds: the object the hand nears meanwhile stands in for it under
+        that class, and the first new target within holding reach resumes its track (and counts
+        as carried).
         """
         hand = hyps.hand
         self._continued = self._carried_step = self._resumed = self._standin = False
         if hand is None or not hyps.objects:
             return None
-        prev = self._past[-1] if self._past and hyps.seq > self._last_seq else None
+        prev = self._past[-1] if self._past and hyps.seq > self.last_seq else None
         if prev is None or prev.target is None:
             return select_target(hand, hyps.objects, self.velocity(hyps))
         centres = np.array([o.centroid for o in hyps.objects], np.float64)
         gap = np.linalg.norm(centres - prev.target - (np.asarray(hand.centroid) - prev.hand), axis=1)
         held = prev.held
+        speed = self._speed(hyps)
         if held and gap.min() <= FOLLOW_DISTANCE:
             self._continued = True
-            self._carried_step = float(np.linalg.norm(np.asarray(hand.centroid) - prev.hand)) >= CARRIED_STEP
+            self._carried_step = speed >= CARRIED_SPEED
             return int(np.argmin(gap))
         k = select_target(hand, hyps.objects, self.velocity(hyps))
         assert k is not None
-        step = (hyps.stamp_ns - prev.stamp_ns) * 1e-9
-        speed = float(np.linalg.norm(np.asarray(hand.centroid) - prev.hand)) / (
-            step if step > 0 else DEFAULT_DT
-        )
         stayed = float(np.linalg.norm(centres - prev.target, axis=1).min()) <= FOLLOW_DISTANCE
         if prev.carried and not stayed and not holds(hand, hyps.objects[k], hyps.width, True, speed):
             # the carried object vanished (lifted into the arm's region, hidden by the hand):
             # its class is kept aside for when it reappears; what the hand now nears is another
-            self._lost, self._lost_seq, self._lost_path = self._track, hyps.seq, self._path
+            self._lost, self._lost_stamp, self._lost_path = self._track, hyps.stamp_ns, self._path
             self._continued = False
         else:
             self._continued = held or gap[k] <= FOLLOW_DISTANCE
-        lost = self._lost is not None and hyps.seq - self._lost_seq <= LOST_FRAMES
-        if not self._continued and lost and hyps.seq > self._lost_seq:
+        since = hyps.stamp_ns - self._lost_stamp
+        lost = self._lost is not None and since <= (LOST_S + SLACK_S) * 1e9
+        if not self._continued and lost and since > 0:
             self._resumed = self._carried_step = holds(hand, hyps.objects[k], hyps.width, True, speed)
         self._standin = lost and not self._resumed
         return k
@@ -235,13 +263,17 @@ class ActionTracker:
 
     def features(self, hyps: Hypotheses, target: int | None) -> np.ndarray | None:
         """EXTRA floats for the hand in ``hyps`` (None without a hand); advances the history."""
-        if hyps.seq <= self._last_seq:
+        if hyps.seq <= self.last_seq:
             self.reset()
-        self._last_seq = hyps.seq
+        self.last_seq = hyps.seq
+        self.last_stamp_ns = hyps.stamp_ns
         hand = hyps.hand
         if hand is None:
             self._past.clear()
+            self._path_from = None
             return None
+        while self._past and hyps.stamp_ns - self._past[0].stamp_ns >= (LONG_S - SLACK_S) * 1e9:
+            self._past.popleft()
         c = np.asarray(hand.centroid, np.float64)
         up = _above(c, hyps.plane)
         obj = hyps.objects[target] if target is not None else None
@@ -249,19 +281,12 @@ class ActionTracker:
         top = obj.height if obj is not None else 0.0
         angle = obj.angle if obj is not None else 0.0
         dist = float(np.linalg.norm(c - oc)) if oc is not None else NO_TARGET_DISTANCE
-        prev = self._past[-1] if self._past else None
-        window = min(WINDOW, len(self._past))
-        first = self._past[-window] if self._past else None
-
-        def dt(old: _Past | None, frames: int) -> float:
-            span = (hyps.stamp_ns - old.stamp_ns) * 1e-9 if old is not None else 0.0
-            return span if span > 0 else DEFAULT_DT * max(frames, 1)
-
-        dt1, dtw = dt(prev, 1), dt(first, window)
-        speed = float(np.linalg.norm(c - prev.hand)) / dt1 if prev is not None else 0.0
+        last = self._past[-1] if self._past else None
+        step, first = self._before(hyps.stamp_ns, STEP_S), self._before(hyps.stamp_ns, WINDOW_S)
+        speed = self._speed(hyps)
         held = carrying = False
         if obj is not None:
-            was = (prev is not None and prev.carried) or self._resumed
+            was = (last is not None and last.carried) or self._resumed
             held = holds(hand, obj, hyps.width, was, speed)
             carrying = held and (was or self._carried_step)
         if obj is None:
@@ -270,15 +295,15 @@ class ActionTracker:
             self._path = self._lost_path
         elif not self._continued:
             self._path = 0.0
-        if carrying and prev is not None:
-            self._path += float(np.linalg.norm(c - prev.hand))
+        self._advance_path(hyps.stamp_ns, c, carrying)
         now = _Past(hyps.stamp_ns, c, up, oc, top, angle, dist, speed, held, carrying)
-        prev, first = prev or now, first or now
+        step, first = step or now, first or now
+        dt1, dtw = _span(hyps.stamp_ns, step), _span(hyps.stamp_ns, first)
         hand_v = (c - first.hand) / dtw
         obj_v = (oc - first.target) / dtw if oc is not None and first.target is not None else np.zeros(3)
         raw = [
             speed,
-            (up - prev.hand_up) / dt1,
+            (up - step.hand_up) / dt1,
             float(np.linalg.norm(hand_v)),
             (up - first.hand_up) / dtw,
             up,
@@ -297,24 +322,43 @@ class ActionTracker:
         self._past.append(now)
         return np.array(raw + self._long(), np.float64)
 
+    def _advance_path(self, stamp_ns: int, hand: np.ndarray, carrying: bool) -> None:
+        """Add the hand's displacement to the carried path in steps of at least ``STEP_S``, so
+        the centroid's frame-to-frame jitter does not lengthen it at high frame rates."""
+        if not carrying or self._path_from is None:
+            self._path_from = (stamp_ns, hand)
+            return
+        since, at = self._path_from
+        if stamp_ns - since >= (STEP_S - SLACK_S) * 1e9:
+            self._path += float(np.linalg.norm(hand - at))
+            self._path_from = (stamp_ns, hand)
+
     def _long(self) -> list[float]:
-        """Over the last ``LONG`` frames (this one included): the hand's rise since the window
-        began, since its lowest and its fall from its highest point; its peak speed over the
-        window and over the last 3 frames, its lowest speed over those 3, its net displacement;
-        the target's rise from its lowest top and fall from its highest; the window's fill."""
+        """Over the last ``LONG_S`` seconds (this frame included): the hand's rise since the
+        window began, since its lowest and its fall from its highest point; its peak speed over
+        the window and over the last ``RECENT_S``, its lowest speed over those, its net
+        displacement; the target's rise from its lowest top and fall from its highest; the share
+        of the window the history covers."""
         past = list(self._past)
+        now = past[-1].stamp_ns
         ups = np.array([p.hand_up for p in past])
         tops = np.array([p.target_top for p in past])
         steps = np.array([p.speed for p in past[1:]] or [0.0])  # speeds within the window
+        recent = [p.speed for p in past[1:] if now - p.stamp_ns < (RECENT_S - SLACK_S) * 1e9] or [0.0]
         return [
             float(ups[-1] - ups[0]),
             float(ups[-1] - ups.min()),
             float(ups.max() - ups[-1]),
             float(steps.max()),
-            float(steps[-3:].max()),
-            float(steps[-3:].min()),
+            float(max(recent)),
+            float(min(recent)),
             float(np.linalg.norm(past[-1].hand - past[0].hand)),
             float(tops[-1] - tops.min()),
             float(tops.max() - tops[-1]),
-            len(past) / LONG,
+            min(1.0, (now - past[0].stamp_ns) * 1e-9 / LONG_S + STEP_S),
         ]
+
+
+def _span(stamp_ns: int, since: _Past) -> float:
+    """Seconds from ``since`` to ``stamp_ns`` (a millisecond at least: the same frame gives 0)."""
+    return max((stamp_ns - since.stamp_ns) * 1e-9, 1e-3)

@@ -10,6 +10,7 @@ action was done on that class in training). No hand means idle with no target. P
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -164,7 +165,11 @@ class Recognition:
 
 
 class Recognizer:
-    """Stateful per stream (``frame_id``); ``observe`` recognises each frame's hypotheses."""
+    """Stateful per stream (``frame_id``); ``observe`` recognises each frame's hypotheses.
+
+    A frame whose stamp is not after its stream's previous one (seq still increasing: a camera
+    clock stepping back) is bad input: counted in ``dropped``, its objects labelled but its
+    action idle, and the stream's history left as it was, so no speed is computed from it."""
 
     def __init__(self, model: PerceptionModel) -> None:
         self.model = model
@@ -172,9 +177,14 @@ class Recognizer:
         self._object_index = {str(c): i for i, c in enumerate(model.objects.classes_)}
         self._known = model.actions.n_features_in_ - EXTRA
         self._idle_bonus = IDLE_MARGIN * (model.actions.classes_ == IDLE)
+        self.dropped: Counter[str] = Counter()
 
     def observe(self, hyps: Hypotheses) -> Recognition:
         tracker = self._trackers.setdefault(hyps.frame_id, ActionTracker())
+        last = tracker.last_stamp_ns
+        if last is not None and hyps.seq > tracker.last_seq and hyps.stamp_ns <= last:
+            self.dropped["stamp_backwards"] += 1
+            return self._labels_only(hyps)
         f = frame_features(self.model.objects, tracker, hyps, self._known)
         scores = [
             float(f.object_scores[i][self._object_index[label]]) for i, label in enumerate(f.object_labels)
@@ -189,3 +199,13 @@ class Recognizer:
             action, score = str(self.model.actions.classes_[k]), float(values[k])
             target = f.target if action != IDLE else None
         return Recognition(f.object_labels, scores, action, score, target)
+
+    def _labels_only(self, hyps: Hypotheses) -> Recognition:
+        """Each hypothesis's own class, no action: for a frame the history cannot take."""
+        desc = object_features(hyps.objects, hyps.width)
+        rows = self.model.objects.decision_function(desc) if len(desc) else np.zeros((0, 1))
+        best = [int(np.argmax(row)) for row in rows]
+        labels = [str(self.model.objects.classes_[k]) for k in best]
+        return Recognition(
+            labels, [float(row[k]) for row, k in zip(rows, best, strict=True)], IDLE, 0.0, None
+        )

@@ -7,7 +7,8 @@ Examples::
 
 The model is loaded before the service goes alive: a missing or mismatched file is a one-line
 error and exit status 1. Per-stream state (the hand's previous positions, for its speed) is
-forgotten whenever a stream's frame seq goes backwards.
+forgotten whenever a stream's frame seq goes backwards; a frame stamped before the previous one
+of its stream is counted, logged once, and published with its objects labelled and action idle.
 
 With N segmentation replicas (``--segmentation-replicas N``, which ``procmem up --scale
 segmentation=N`` sets through ``$PROCMEM_SEGMENTATION_REPLICAS``) the hypotheses arrive in any
@@ -20,6 +21,7 @@ handled is dropped and counted (``late``).
 from __future__ import annotations
 
 import argparse
+import logging
 
 from procmem.adapters.hypotheses import core_hypotheses
 from procmem.adapters.observations import observation
@@ -30,6 +32,7 @@ from procmem.wire import keys, messages
 
 SCALED = "segmentation"
 """The stage before recognition that may run as replicas."""
+log = logging.getLogger(__name__)
 
 
 class RecognitionService(Service):
@@ -70,9 +73,19 @@ class RecognitionService(Service):
     def handle(self, key: str, msg: messages.Hypotheses) -> list[Output]:
         ready = [msg] if self.replicas == 1 else self._in_order(msg)
         self._handled = ready[-1].seq if ready else None
-        return [
-            (keys.OBSERVATION, observation(h, self.recognizer.observe(core_hypotheses(h)))) for h in ready
-        ]
+        return [(keys.OBSERVATION, self._observe(h)) for h in ready]
+
+    def _observe(self, msg: messages.Hypotheses) -> messages.Observation:
+        before = self.recognizer.dropped.total()
+        obs = observation(msg, self.recognizer.observe(core_hypotheses(msg)))
+        if before == 0 and self.recognizer.dropped.total():
+            log.warning(
+                "recognition: frame seq %d of %r is stamped before the previous one: its action is "
+                "idle and the hand's history skips it; counting further ones",
+                msg.seq,
+                msg.frame_id,
+            )
+        return obs
 
     def _in_order(self, msg: messages.Hypotheses) -> list[messages.Hypotheses]:
         """The hypotheses that can be handled now, in frame order (a new order per stream run)."""
@@ -91,6 +104,10 @@ class RecognitionService(Service):
 
     def drops(self) -> dict[str, int]:
         return {"late": self.late} if self.late else {}
+
+    def close(self) -> None:
+        if self.recognizer.dropped:
+            log.info("recognition: frames left out of the action history %s", dict(self.recognizer.dropped))
 
 
 SERVICE = RecognitionService
