@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 
 from procmem.core.actions import (
@@ -95,11 +97,18 @@ def test_a_held_object_stays_the_target_when_another_comes_nearer():
     first = frame(0, [0.0, 0.3, 1.0], [held, other])
     assert tracker.choose_target(first) == 0
     tracker.features(first, 0)
-    # the hand carries the held object 10 cm towards the other one, which is now nearest
-    carried = hyp([110, 100, 20, 20], [0.12, 0.3, 1.0])
+    # the hand carries the held object 10 cm towards the other one, which now lies on its line of
+    # motion (the carried one 4 cm beside it): by aim alone the hand heads for the other one
+    carried = hyp([110, 100, 20, 20], [0.12, 0.34, 1.0])
+    held_beside = dataclasses.replace(
+        first, objects=[dataclasses.replace(held, centroid=[0.02, 0.34, 1.0]), other]
+    )
+    tracker = ActionTracker()
+    assert tracker.choose_target(held_beside) == 0
+    tracker.features(held_beside, 0)
     second = frame(1, [0.10, 0.3, 1.0], [other, carried])
-    assert select_target(second.hand, second.objects, tracker.velocity(second)) == 0  # by look-ahead alone
-    assert tracker.choose_target(second) == 1
+    assert select_target(second.hand, second.objects, tracker.velocity(second)) == 0
+    assert tracker.choose_target(second) == 1  # but it moved with the hand: still the target
 
 
 def test_a_big_object_counts_as_held_and_keeps_its_label_while_it_merges():
@@ -133,13 +142,13 @@ def test_a_carried_object_stays_held_as_it_swings_away_but_a_touched_one_does_no
         scores = np.array([2.0, -1.0])
         lift = 0.03 if carry else 0.0  # the hand lifts the object 3 cm, or stays put
         for seq, y in enumerate([0.3, 0.3 - lift]):  # 8 cm from the hand: held (hold 11.8 cm)
-            f = frame(seq, [0.0, y, 1.0], [hyp([100, 100, 20, 20], [0.08, y, 1.0])])
+            f = frame(seq, [0.0, y, 1.0], [hyp([130, 100, 20, 20], [0.08, y, 1.0])])
             assert tracker.choose_target(f) == 0
             tracker.target_label(scores)
             tracker.features(f, 0)
         # tilted: its centroid swings to 16 cm from the still hand
         y = 0.3 - lift
-        swung = hyp([120, 90, 20, 20], [0.16, y, 1.0])
+        swung = hyp([150, 90, 20, 20], [0.16, y, 1.0])
         f = frame(2, [0.0, y, 1.0], [swung, hyp([250, 90, 20, 20], [0.40, y, 1.0])])
         assert tracker.choose_target(f) == 0
         tracker.target_label(-0.5 * scores)
@@ -156,7 +165,7 @@ def _carry(tracker: ActionTracker, scores: np.ndarray) -> float:
     """Frames 0-2: the hand lifts an object 8 cm from it by 3 cm a frame (carried); the y it ends at."""
     for seq in range(3):
         y = 0.3 - 0.03 * seq
-        f = frame(seq, [0.0, y, 1.0], [hyp([100, 100, 20, 20], [0.08, y, 1.0])])
+        f = frame(seq, [0.0, y, 1.0], [hyp([130, 100, 20, 20], [0.08, y, 1.0])])
         assert tracker.choose_target(f) == 0
         assert tracker.target_label(scores) == 0
         tracker.features(f, 0)
@@ -227,7 +236,7 @@ def test_a_carried_object_left_where_it_was_is_released_not_lost():
     tracker = ActionTracker()
     bottle, cup = np.array([2.0, -1.0]), np.array([-1.0, 1.0])
     y = _carry(tracker, bottle)
-    put = hyp([100, 100, 20, 20], [0.08, y, 1.0])
+    put = hyp([130, 100, 20, 20], [0.08, y, 1.0])
     # the hand leaves fast (10 cm a frame) towards a cup: the object stays where it was put
     other = hyp([250, 100, 20, 20], [0.40, y, 1.0])
     for seq, x in enumerate([0.10, 0.20, 0.30], start=3):
@@ -273,3 +282,53 @@ def test_the_features_measure_seconds_so_frame_rate_and_drops_leave_them_alone()
         got = last_features(motion(fps, keep))
         # speeds, windowed changes, heights, the long window: the same motion gives the same values
         assert np.allclose(got, at10, atol=0.03), (fps, keep, np.round(got - at10, 3))
+
+
+def test_a_distractor_the_hand_passes_is_never_carried_and_the_target_is_on_its_path():
+    tracker = ActionTracker()
+    scores = np.array([2.0, -1.0])
+    distractor = hyp([200, 120, 20, 20], [0.06, 0.34, 1.0])  # 4 cm beside the hand's path
+    goal = hyp([60, 100, 20, 20], [-0.20, 0.3, 1.0])  # where the hand is heading
+    for seq in range(6):  # the hand sweeps left at 0.5 m/s, past the distractor
+        x = 0.15 - 0.05 * seq
+        f = frame(seq, [x, 0.3, 1.0], [distractor, goal])
+        k = tracker.choose_target(f)
+        tracker.target_label(scores)
+        tracker.features(f, k)
+        assert not tracker._past[-1].carried  # touched on the way, never moving with the hand
+        if seq >= 3:  # once the distractor is behind (hysteresis of 2 cm before)
+            assert k == 1, seq  # the object on its line of motion, not the nearest
+
+
+def test_the_hand_reaching_over_a_laden_plate_reaches_for_what_is_on_it():
+    hand = hyp([100, 100, 20, 20], [0.0, 0.25, 1.0])
+    dish = Hypothesis(
+        box=[80, 90, 60, 40], area=2000, centroid=[0.0, 0.29, 1.0], height=0.018, angle=0.0, patch=PATCH
+    )
+    bread = Hypothesis(
+        box=[95, 95, 30, 25], area=600, centroid=[0.005, 0.28, 1.0], height=0.04, angle=0.0, patch=PATCH
+    )
+    assert select_target(hand, [dish, bread]) == 1
+    assert select_target(hand, [dish]) == 0
+
+
+def test_after_a_put_down_the_hold_ends_so_the_next_action_starts_afresh():
+    tracker = ActionTracker()
+    bread, toaster = np.array([2.0, -1.0]), np.array([-1.0, 1.0])
+    y = _carry(tracker, bread)
+    # the bread sits in the toaster, one region with it, beside the still hand: still the bread
+    merged = hyp([130, 100, 40, 30], [0.10, y, 1.0])
+    for seq in range(3, 6):
+        f = frame(seq, [0.0, y, 1.0], [merged])
+        assert tracker.choose_target(f) == 0
+        assert tracker.target_label(toaster) == 0
+        tracker.features(f, 0)
+        tracker.note_action("put_down", f.stamp_ns)
+    # recognition has said idle for 0.3 s: let go; the push-down that follows is the toaster's
+    for seq in range(6, 10):
+        f = frame(seq, [0.0, y, 1.0], [merged])
+        k = tracker.choose_target(f)
+        label = tracker.target_label(toaster)
+        tracker.features(f, k)
+        tracker.note_action("idle", f.stamp_ns)
+    assert label == 1

@@ -41,8 +41,24 @@ RECENT_S = 0.3
 """Span (s) of the "recent" peak and lowest speeds inside the long window."""
 SLACK_S = 0.002
 """Stamps within 2 ms of a span's edge count as on it (camera stamps jitter)."""
-LOOKAHEAD = 0.3
-"""Seconds ahead at which the hand's position picks the object it reaches for."""
+AIM_SPEED = 0.05
+"""Hand speed (m/s) from which its direction of motion picks the object it reaches for."""
+AIM_ALONG = 0.1
+"""Weight of an object's distance along the hand's line of motion against its distance from it."""
+AIM_MARGIN = 0.02
+"""How much better (m) another object must aim than the one the hand was reaching for to take over."""
+SLOW_MARGIN = 0.05
+"""The same for a hand slower than ``AIM_SPEED`` (a grasp's final approach starts slowly)."""
+SUPPORT_PENALTY = 0.05
+"""Metres added to the aim score of an object something stands on (``_supports``)."""
+SUPPORTED_SHARE = 0.8
+"""Share of an object's box inside another's from which it counts as standing on it."""
+COVERED_SHARE = 0.5
+"""Share of the previous target's box inside the hand's box from which a target that vanished
+counts as covered by the hand (kept aside like a lost carried object), not gone."""
+CARRIED_SLIP = 0.5
+"""An object moves with the hand when its displacement differs from the hand's by less than this
+share of the hand's (a static object beside a moving hand differs by all of it)."""
 HOLD_DISTANCE = 0.10
 """Hand-object centroid distance (m), plus a quarter of the object's size, within which the
 object counts as held or touched (a watering pot's centroid is 12 cm from the hand holding it)."""
@@ -68,6 +84,9 @@ LOST_S = 3.0
 reappears (a lifted bottle joins the arm's region or hides behind the hand for a whole move)."""
 FOLLOW_DISTANCE = 0.05
 """How far (m) a held object's centroid may be from where it was, or was carried to, a frame later."""
+RELEASE_AFTER_S = 0.3
+"""Seconds without a put-down, after one, that end the hold (``ActionTracker.note_action``)."""
+PUT_DOWN = "put_down"
 HISTORY = 512
 """Most frames kept (the long window at 60 frames/s is 60; this bounds memory on odd stamps)."""
 
@@ -84,17 +103,42 @@ def box_overlap(a: list[int], b: list[int]) -> float:
     return max(w, 0) * max(h, 0) / max(b[2] * b[3], 1)
 
 
+def aim_scores(hand: Hypothesis, objects: list[Hypothesis], velocity: np.ndarray | None = None) -> np.ndarray:
+    """How far (m) each object is from where the hand is heading: for a hand moving faster than
+    ``AIM_SPEED``, an object ahead scores its distance from the line of motion plus
+    ``AIM_ALONG`` of its distance along it (the hand reaches for what lies on its path, not for
+    what it passes); otherwise, and for objects behind the hand, the distance from the hand."""
+    at = np.asarray(hand.centroid, np.float64)
+    rel = np.array([o.centroid for o in objects], np.float64).reshape(-1, 3) - at
+    dist = np.linalg.norm(rel, axis=1)
+    speed = float(np.linalg.norm(velocity)) if velocity is not None else 0.0
+    if velocity is None or speed < AIM_SPEED:
+        return dist + SUPPORT_PENALTY * _supports(objects)
+    along = rel @ (velocity / speed)
+    perp = np.sqrt(np.maximum(dist**2 - along**2, 0.0))
+    return np.where(along > 0, perp + AIM_ALONG * along, dist) + SUPPORT_PENALTY * _supports(objects)
+
+
+def _supports(objects: list[Hypothesis]) -> np.ndarray:
+    """1 for each object another one stands on (a box mostly inside its box, with a higher
+    top: bread on its dish), else 0: the hand reaching over a laden plate reaches for what is on it."""
+    out = np.zeros(len(objects))
+    for i, o in enumerate(objects):
+        out[i] = any(
+            j != i and p.height > o.height and box_overlap(o.box, p.box) >= SUPPORTED_SHARE
+            for j, p in enumerate(objects)
+        )
+    return out
+
+
 def select_target(
     hand: Hypothesis, objects: list[Hypothesis], velocity: np.ndarray | None = None
 ) -> int | None:
-    """The object the hand holds, touches or reaches for: the nearest one (3-D centroids) to where
-    the hand will be in ``LOOKAHEAD`` seconds at its current ``velocity`` (m/s, camera frame)."""
+    """The object the hand reaches for: the best ``aim_scores`` at its current ``velocity``
+    (m/s, camera frame); None without objects."""
     if not objects:
         return None
-    at = np.asarray(hand.centroid, np.float64)
-    if velocity is not None:
-        at = at + LOOKAHEAD * velocity
-    return int(np.argmin([float(np.linalg.norm(at - np.asarray(o.centroid))) for o in objects]))
+    return int(np.argmin(aim_scores(hand, objects, velocity)))
 
 
 def holds(hand: Hypothesis, obj: Hypothesis, width: int, carried: bool, speed: float) -> bool:
@@ -118,6 +162,7 @@ class _Past:
     speed: float
     held: bool
     carried: bool
+    target_box: list[int] | None = None
 
 
 def _above(point: list[float] | np.ndarray, plane: list[float] | None) -> float:
@@ -159,7 +204,8 @@ class ActionTracker:
         """Seq of the last frame ``features`` took (-1 at a stream's start)."""
         self.last_stamp_ns: int | None = None
         """Stamp of the last frame the history holds (None at a stream's start)."""
-        self._continued = self._resumed = False
+        self._continued = self._resumed = self._carried_track = self._release = self._covered = False
+        self._put_down_at: int | None = None
         self._track = self._lost = None
         self._lost_stamp = 0
         self._path = self._lost_path = 0.0
@@ -215,32 +261,77 @@ class ActionTracker:
         if hand is None or not hyps.objects:
             return None
         prev = self._past[-1] if self._past and hyps.seq > self.last_seq else None
+        if self._release:  # a put-down has ended: what the hand does next starts afresh
+            self._release = self._carried_track = False
+            self._lost, prev = None, None
         if prev is None or prev.target is None:
             return select_target(hand, hyps.objects, self.velocity(hyps))
         centres = np.array([o.centroid for o in hyps.objects], np.float64)
         gap = np.linalg.norm(centres - prev.target - (np.asarray(hand.centroid) - prev.hand), axis=1)
-        held = prev.held
+        stay = np.linalg.norm(centres - prev.target, axis=1)
         speed = self._speed(hyps)
-        if held and gap.min() <= FOLLOW_DISTANCE:
-            self._continued = True
-            self._carried_step = speed >= CARRIED_SPEED
-            return int(np.argmin(gap))
-        k = select_target(hand, hyps.objects, self.velocity(hyps))
-        assert k is not None
-        stayed = float(np.linalg.norm(centres - prev.target, axis=1).min()) <= FOLLOW_DISTANCE
-        if prev.carried and not stayed and not holds(hand, hyps.objects[k], hyps.width, True, speed):
-            # the carried object vanished (lifted into the arm's region, hidden by the hand):
-            # its class is kept aside for when it reappears; what the hand now nears is another
+        carried = prev.carried or self._carried_track
+        k = int(np.argmin(gap))
+        if prev.held and gap[k] <= FOLLOW_DISTANCE and (carried or self._moves_with(hyps, centres[k])):
+            self._continued = True  # the held object, where the hand carried it
+            self._carried_step = self._moves_with(hyps, centres[k])
+            return k
+        velocity = self.velocity(hyps)
+        scores = aim_scores(hand, hyps.objects, velocity)
+        k = int(np.argmin(scores))
+        near = np.minimum(gap, stay)
+        same = int(np.argmin(near)) if near.min() <= FOLLOW_DISTANCE else None
+        if carried and not prev.held and same is not None and stay[same] <= FOLLOW_DISTANCE:
+            carried = self._carried_track = False  # left where it was, the hand away from it: let go
+        slow = velocity is None or float(np.linalg.norm(velocity)) < AIM_SPEED
+        if same is not None and scores[same] <= scores[k] + (SLOW_MARGIN if slow else AIM_MARGIN):
+            k = same  # the object the hand was reaching for, unless it now heads clearly elsewhere
+        stayed = float(stay.min()) <= FOLLOW_DISTANCE
+        covered = (
+            same is None
+            and not carried
+            and self._lost is None
+            and prev.target_box is not None
+            and box_overlap(list(hand.box), prev.target_box) >= COVERED_SHARE
+        )
+        if covered or (carried and not stayed and not holds(hand, hyps.objects[k], hyps.width, True, speed)):
+            # the carried object vanished (lifted into the arm's region, hidden by the hand), or
+            # the hand now covers what it reached for (bread grasped from above): its class is
+            # kept aside for when it reappears; what the hand now nears is another
             self._lost, self._lost_stamp, self._lost_path = self._track, hyps.stamp_ns, self._path
+            self._covered = covered
             self._continued = False
         else:
-            self._continued = held or gap[k] <= FOLLOW_DISTANCE
+            # a carried object merges with what it nears; a still hand keeps what it holds
+            self._continued = k == same or (carried and same is None) or (prev.held and slow)
+            self._carried_step = self._continued and self._moves_with(hyps, centres[k])
         since = hyps.stamp_ns - self._lost_stamp
         lost = self._lost is not None and since <= (LOST_S + SLACK_S) * 1e9
-        if not self._continued and lost and since > 0:
+        if not self._continued and lost and since > 0 and not (self._covered and k == same):
             self._resumed = self._carried_step = holds(hand, hyps.objects[k], hyps.width, True, speed)
         self._standin = lost and not self._resumed
         return k
+
+    def _moves_with(self, hyps: Hypotheses, centre: np.ndarray) -> bool:
+        """Whether the target at ``centre`` moved with the hand over the last ``STEP_S``: the
+        hand moved at ``CARRIED_SPEED`` or more and the object by nearly the same displacement."""
+        ref = self._before(hyps.stamp_ns, STEP_S)
+        if ref is None or ref.target is None or hyps.hand is None:
+            return False
+        moved = np.asarray(hyps.hand.centroid, np.float64) - ref.hand
+        slip = float(np.linalg.norm(centre - ref.target - moved))
+        step = float(np.linalg.norm(moved))
+        return step >= CARRIED_SPEED * _span(hyps.stamp_ns, ref) and slip <= CARRIED_SLIP * step
+
+    def note_action(self, action: str, stamp_ns: int) -> None:
+        """The action recognised in the frame just tracked: once a put-down has given way to
+        something else for ``RELEASE_AFTER_S``, the object is let go (its track and a lost
+        object's class end), so what the hand does next is judged afresh. Without it, bread put
+        into the toaster merged with it, and the push-down that followed was named bread."""
+        if action == PUT_DOWN:
+            self._put_down_at = stamp_ns
+        elif self._put_down_at is not None and stamp_ns - self._put_down_at >= RELEASE_AFTER_S * 1e9:
+            self._release, self._put_down_at = True, None
 
     def target_label(self, scores: np.ndarray) -> int:
         """The class of the target: argmax of its object scores summed over the frames since the
@@ -285,8 +376,10 @@ class ActionTracker:
         step, first = self._before(hyps.stamp_ns, STEP_S), self._before(hyps.stamp_ns, WINDOW_S)
         speed = self._speed(hyps)
         held = carrying = False
+        if not (self._continued or self._resumed or self._standin):
+            self._carried_track = False  # a new track
         if obj is not None:
-            was = (last is not None and last.carried) or self._resumed
+            was = (last is not None and last.carried) or self._resumed or self._carried_track
             held = holds(hand, obj, hyps.width, was, speed)
             carrying = held and (was or self._carried_step)
         if obj is None:
@@ -295,8 +388,10 @@ class ActionTracker:
             self._path = self._lost_path
         elif not self._continued:
             self._path = 0.0
+        self._carried_track |= carrying
         self._advance_path(hyps.stamp_ns, c, carrying)
-        now = _Past(hyps.stamp_ns, c, up, oc, top, angle, dist, speed, held, carrying)
+        box = list(obj.box) if obj is not None else None
+        now = _Past(hyps.stamp_ns, c, up, oc, top, angle, dist, speed, held, carrying, box)
         step, first = step or now, first or now
         dt1, dtw = _span(hyps.stamp_ns, step), _span(hyps.stamp_ns, first)
         hand_v = (c - first.hand) / dtw

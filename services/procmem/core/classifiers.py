@@ -143,9 +143,18 @@ class Forest:
     their spread; the linear SVMs, even on standardised radial-basis bumps, could not use it.
     """
 
-    def __init__(self, *, n_estimators: int = 100, min_samples_leaf: int = 3, random_state: int = 0):
+    def __init__(
+        self,
+        *,
+        n_estimators: int = 100,
+        min_samples_leaf: int = 3,
+        max_leaf_nodes: int | None = None,
+        random_state: int = 0,
+    ):
         self.n_estimators = n_estimators
         self.min_samples_leaf = min_samples_leaf
+        self.max_leaf_nodes = max_leaf_nodes
+        """Leaves per tree at most (None: unbounded): bounds the model's size on large sets."""
         self.random_state = random_state
 
     def fit(self, X: np.ndarray, y: np.ndarray) -> Forest:
@@ -158,6 +167,7 @@ class Forest:
         rf = RandomForestClassifier(
             n_estimators=self.n_estimators,
             min_samples_leaf=self.min_samples_leaf,
+            max_leaf_nodes=self.max_leaf_nodes,
             random_state=self.random_state,
             n_jobs=1,
         ).fit(X, y)
@@ -188,16 +198,17 @@ class Forest:
     def decision_function(self, X: np.ndarray) -> np.ndarray:
         """(n, M) fraction of the trees' training samples of each class in the reached leaves.
 
-        Every node's branch is decided at once for a row (one comparison over all nodes), then
-        each tree's path is ``depth_`` lookups; for one row (recognition) that is 0.2 ms."""
+        All trees descend together, one level per step (a gather of each tree's current node),
+        so a frame costs trees x depth lookups whatever the forest's node count."""
         # sklearn compares float32 features with float64 thresholds; so does this
         X = np.asarray(X, np.float64).astype(np.float32).astype(np.float64)
         out = np.empty((len(X), len(self.classes_)))
         for i, x in enumerate(X):
-            step = np.where(x[self.feature_] > self.threshold_, self.right_, self.left_)
             node = self.roots_
             for _ in range(self.depth_):
-                node = step[node]
+                node = np.where(
+                    x[self.feature_[node]] > self.threshold_[node], self.right_[node], self.left_[node]
+                )
             out[i] = self.value_[node].mean(axis=0)
         return out
 

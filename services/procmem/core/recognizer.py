@@ -32,6 +32,8 @@ class PerceptionModel:
     """(object classes, action classes) weights in [0, 1] of each action given the target's class
     (``action_prior``); None weighs every action 1."""
     feature_version: int = FEATURE_VERSION
+    training_config: str = ""
+    """The training set's config (JSON) the model was trained from, when it was rendered."""
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         prior = self.action_prior
@@ -42,6 +44,7 @@ class PerceptionModel:
             **self.objects.to_arrays("objects"),
             **self.actions.to_arrays("actions"),
             "actions_prior": np.asarray(prior, np.float64),
+            "training_config": np.asarray(self.training_config),
         }
 
     @classmethod
@@ -51,7 +54,8 @@ class PerceptionModel:
             raise ValueError(f"feature version {version}, this code computes version {FEATURE_VERSION}")
         objects, actions = LinearOvR.from_arrays(arrays, "objects"), Forest.from_arrays(arrays, "actions")
         prior = np.asarray(arrays["actions_prior"], np.float64)
-        model = cls(objects, actions, prior, version)
+        config = str(arrays["training_config"]) if "training_config" in arrays else ""
+        model = cls(objects, actions, prior, version, config)
         n_obj, n_act = model.objects.coef_.shape[1], model.actions.n_features_in_
         if n_obj != OBJECT_DIM or not action_dim(1) <= n_act <= action_dim(len(model.objects.classes_)):
             raise ValueError(f"weights of {n_obj}/{n_act} features do not fit feature version {version}")
@@ -198,6 +202,7 @@ class Recognizer:
             k = int(np.argmax(values))
             action, score = str(self.model.actions.classes_[k]), float(values[k])
             target = f.target if action != IDLE else None
+        tracker.note_action(action, hyps.stamp_ns)
         return Recognition(f.object_labels, scores, action, score, target)
 
     def _labels_only(self, hyps: Hypotheses) -> Recognition:

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import collections
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 Pair = tuple[str, str]
 """An execution label: (object, action)."""
@@ -29,6 +29,9 @@ Label = Pair | None
 DEFAULT_WINDOW_S = 0.5
 DEFAULT_MIN_DURATION_S = 0.2
 """Chosen by measurement (docs/voting.md): ``procmem eval executions`` over window x minimum."""
+END_OBJECT_ACTIONS = frozenset({"grasp"})
+"""Actions whose object is judged on the second half of the execution: what the hand holds at
+the end of a grasp, not what it passed on the way."""
 SLACK_NS = 1_000_000
 """Stamps within 1 ms of a window's edge count as inside it (stamps of a 30 fps camera are
 whole nanoseconds, so 0.2 s is 6 frame periods to within rounding)."""
@@ -81,27 +84,38 @@ class Segment:
 
 @dataclass(slots=True)
 class _Run:
-    """Frames accumulated under one smoothed label (idle runs are tracked but never emitted)."""
+    """Frames accumulated under one smoothed action (idle runs are tracked but never emitted)."""
 
-    label: Label
+    action: str | None
     first: tuple[int, int] | None = None
     last: tuple[int, int] | None = None
-    frames: int = 0
-    votes: int = 0
+    raw: list[tuple[int, Label]] = field(default_factory=list)
+    """(stamp, raw label) of every frame in the run."""
 
     def add(self, seq: int, stamp_ns: int, raw: Label) -> None:
         if self.first is None:
             self.first = (seq, stamp_ns)
         self.last = (seq, stamp_ns)
-        self.frames += 1
-        self.votes += raw == self.label
+        self.raw.append((stamp_ns, raw))
 
     def segment(self) -> Segment | None:
-        if self.label is None or self.first is None or self.last is None:
+        """The execution: the run's action, on the object most of its frames name (for a grasp,
+        most of its second half: the hand closes on what it grasps, and may pass others first);
+        a tie goes to the object named last."""
+        if self.action is None or self.first is None or self.last is None:
             return None
-        return Segment(
-            self.label, self.first[0], self.last[0], self.first[1], self.last[1], self.frames, self.votes
-        )
+        named = [(t, lab[0]) for t, lab in self.raw if lab is not None and lab[1] == self.action]
+        if self.action in END_OBJECT_ACTIONS:
+            middle = (self.first[1] + self.last[1]) // 2
+            named = [n for n in named if n[0] >= middle] or named
+        if not named:
+            return None
+        counts = collections.Counter(obj for _, obj in named)
+        best = max(counts.values())
+        obj = next(o for _, o in reversed(named) if counts[o] == best)
+        votes = sum(lab == (obj, self.action) for _, lab in self.raw)
+        label = (obj, self.action)
+        return Segment(label, self.first[0], self.last[0], self.first[1], self.last[1], len(self.raw), votes)
 
 
 Frame = tuple[int, int, Label]
@@ -142,10 +156,10 @@ class ExecutionVoter:
         self._recent: collections.deque[Frame] = collections.deque()
         self._next = 0
         """Index in ``_recent`` of the next frame to smooth."""
-        self._smoothed: Label = None
+        self._smoothed: str | None = None
         self._open = _Run(None)
         self._pending: list[Frame] = []
-        self._pending_label: Label = None
+        self._pending_action: str | None = None
 
     def push(self, seq: int, stamp_ns: int, label: Label) -> list[Segment]:
         """One received frame (stamps increasing; gaps allowed). Returns the executions it ended."""
@@ -177,30 +191,30 @@ class ExecutionVoter:
         while stamp - self._recent[0][1] > self._half_ns + SLACK_NS:
             self._recent.popleft()
             self._next -= 1
-        counts: collections.Counter[Label] = collections.Counter()
+        counts: collections.Counter[str | None] = collections.Counter()
         for _, t, label in self._recent:
             if t - stamp > self._half_ns + SLACK_NS:
                 break
-            counts[label] += 1
+            counts[_action(label)] += 1
         best = max(counts.values())
         tied = [x for x in counts if counts[x] == best]
         smoothed = self._smoothed = tied[0] if len(tied) == 1 else self._smoothed
         self._next += 1
         return self._segment(seq, stamp, raw, smoothed)
 
-    def _segment(self, seq: int, stamp: int, raw: Label, smoothed: Label) -> list[Segment]:
-        if smoothed == self._open.label:
+    def _segment(self, seq: int, stamp: int, raw: Label, smoothed: str | None) -> list[Segment]:
+        if smoothed == self._open.action:
             self._absorb_pending()
             self._open.add(seq, stamp, raw)
             return []
-        if not self._pending or smoothed != self._pending_label:
+        if not self._pending or smoothed != self._pending_action:
             self._absorb_pending()
-            self._pending_label = smoothed
+            self._pending_action = smoothed
         self._pending.append((seq, stamp, raw))
         if self._pending[-1][1] - self._pending[0][1] < self._min_ns:
             return []
         done = self._open.segment()
-        self._open = _Run(self._pending_label)
+        self._open = _Run(self._pending_action)
         for f in self._pending:
             self._open.add(*f)
         self._pending = []
@@ -210,6 +224,10 @@ class ExecutionVoter:
         for f in self._pending:
             self._open.add(*f)
         self._pending = []
+
+
+def _action(label: Label) -> str | None:
+    return None if label is None else label[1]
 
 
 Interval = tuple[Pair, int, int]
