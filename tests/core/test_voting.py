@@ -199,8 +199,8 @@ def test_f1_counts_match_segments_by_iou_and_label_once() -> None:
 
 
 def test_a_window_without_a_majority_keeps_the_previous_label() -> None:
-    # around the flips the 3-frame windows hold three different labels: no evidence of any change
-    stream = frames((POT_GRASP, 6), (CUP_TILT, 1), (BOTTLE_MOVE, 1), (POT_MOVE, 6))
+    # around the flips the 3-frame windows hold three different actions: no evidence of any change
+    stream = frames((POT_GRASP, 6), (CUP_TILT, 1), (("bottle", "put_down"), 1), (POT_MOVE, 6))
     got = vote(stream, window_s=0.2, min_duration_s=0)
     assert [(s.label, s.first_seq, s.last_seq) for s in got] == [(POT_GRASP, 0, 7), (POT_MOVE, 8, 13)]
 
@@ -271,3 +271,14 @@ def test_an_execution_is_emitted_once_the_delay_in_seconds_has_passed() -> None:
         emitted_at = next(t for s, t, lab in stream if voter.push(s, t, lab))
         last = max(t for s, t, lab in stream if lab is not None)
         assert 0.45 <= (emitted_at - last) / 1e9 <= 0.45 + 1.5 / fps
+
+
+def test_the_object_is_voted_inside_the_actions_run() -> None:
+    # a carried pot misclassified as a bottle for 0.3 s is one move of the pot, not three moves
+    stream = frames((None, 4), (POT_MOVE, 6), (BOTTLE_MOVE, 4), (POT_MOVE, 6), (None, 6))
+    got = vote(stream, window_s=0.4, min_duration_s=0.2)
+    assert [(s.label, s.first_seq, s.last_seq, s.votes) for s in got] == [(POT_MOVE, 4, 19, 12)]
+    # a grasp's object is what most of its second half names: the hand passed a cup first
+    cup_grasp, pot_grasp = ("cup", "grasp"), POT_GRASP
+    stream = frames((None, 4), (cup_grasp, 5), (pot_grasp, 7), (None, 6))
+    assert [s.label for s in vote(stream, window_s=0.4, min_duration_s=0.2)] == [pot_grasp]

@@ -20,7 +20,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from procmem.services.voting_args import add_voting_args
+from procmem.services.voting_args import add_voting_args, voting_params
 
 OVERLAPS = (0.10, 0.25, 0.50)
 
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     paths = sorted(Path(p) for p in glob.glob(args.recordings, recursive=True))
     if not paths:
         raise RecordingError(f"no recordings match {args.recordings!r}")
-    params = {"window_s": args.window_s, "min_duration_s": args.min_duration_s}
+    params = voting_params(args)
     build = perception_services(args.model) if args.source == "perception" else None
     rows = [_evaluate(path, args, params, build) for path in paths]
     counts = {k: [sum(r["f1_counts"][str(k)][i] for r in rows) for i in range(3)] for k in OVERLAPS}

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from procmem.errors import ConfigError
-from procmem.services.voting_args import add_voting_args
+from procmem.services.voting_args import add_voting_args, voting_params
 
 DEFAULT_CELLS = "10:0,15:0,30:0,60:0,10:2,15:2,30:2,60:2,30:0:0.2,30:2:0.2"
 
@@ -124,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     seeds, cells = parse_seeds(args.seeds), parse_cells(args.cells)
     if args.jobs < 1:
         raise ConfigError("--jobs", args.jobs, "must be >= 1")
-    params = {"window_s": args.window_s, "min_duration_s": args.min_duration_s}
+    params = voting_params(args)
     _BUILD = perception_services(args.model)
     jobs = [(cell, seed, task, params) for cell in cells for seed in seeds for task in TASKS]
     if args.jobs == 1:

@@ -30,7 +30,7 @@ from procmem.core.gaps import DEFAULT_MAX_GAP_S, GapTracker
 from procmem.core.voting import DEFAULT_MIN_DURATION_S, DEFAULT_WINDOW_S, ExecutionVoter, Segment
 from procmem.errors import ConfigError, SchemaError
 from procmem.services.service import Output, Service
-from procmem.services.voting_args import add_voting_args
+from procmem.services.voting_args import add_voting_args, voting_params
 from procmem.wire import keys, messages, streams
 
 log = logging.getLogger(__name__)
@@ -88,7 +88,7 @@ class VotingService(Service):
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> VotingService:
-        return cls(window_s=args.window_s, min_duration_s=args.min_duration_s, max_gap_s=args.max_gap_s)
+        return cls(**voting_params(args), max_gap_s=args.max_gap_s)
 
     def handle(self, key: str, msg: messages.Observation | messages.DemoControl) -> list[Output]:
         if isinstance(msg, messages.Observation):

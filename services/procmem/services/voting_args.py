@@ -38,9 +38,15 @@ class _Replaced(argparse.Action):
         self.new = new
 
     def __call__(self, parser: Any, namespace: Any, values: Any, option_string: str | None = None) -> None:
-        raise ConfigError(
-            str(option_string),
-            values,
-            f"voting durations are in seconds of capture time now: give {self.new} SECONDS "
-            f"(e.g. {self.new} {DEFAULT_WINDOW_S if self.new == '--window-s' else DEFAULT_MIN_DURATION_S})",
-        )
+        example = DEFAULT_WINDOW_S if self.new == "--window-s" else DEFAULT_MIN_DURATION_S
+        reason = f"voting durations are in seconds of capture time now: give {self.new} SECONDS (e.g. {self.new} {example})"
+        namespace.replaced_voting_flag = ConfigError(str(option_string), values, reason)
+
+
+def voting_params(args: argparse.Namespace) -> dict[str, float]:
+    """``window_s`` and ``min_duration_s`` from flags ``add_voting_args`` declared; ConfigError
+    when an old frame-count flag was given (raised here, so it is one line from any command)."""
+    replaced = getattr(args, "replaced_voting_flag", None)
+    if replaced is not None:
+        raise replaced
+    return {"window_s": args.window_s, "min_duration_s": args.min_duration_s}
