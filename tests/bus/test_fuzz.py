@@ -217,7 +217,7 @@ def test_no_generated_message_breaks_a_service(name: str, tmp_path_factory: pyte
     # the codec's rejections have snake_case kinds; anything else is an exception a service raised
     crashes = {kind: n for kind, n in rejections.counts.items() if kind[0].isupper()}
     assert crashes == {}, f"{name} raised on messages the codec accepted: {dict(rejections.counts)}"
-    assert len(handled) >= EXAMPLES_PER_SERVICE // 4, (
+    assert len(handled) >= MIN_HANDLED, (
         len(handled),
         dict(rejections.counts),
     )  # not all rejected
