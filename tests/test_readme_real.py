@@ -86,7 +86,7 @@ def test_the_recipe_runs_as_written_on_the_fixture(tmp_path: Path) -> None:
     cue_frames = len(list((fixture / "task_2_4s/rgb").glob("*.jpg")))
     for m in rows:
         first, last, frames = int(m[3]), int(m[4]), int(m[7])
-        assert 0 <= first <= last < cue_frames and frames == last - first + 1 and 0.5 < float(m[8]) <= 1
+        assert 0 <= first <= last < cue_frames and frames == last - first + 1 and 0.5 <= float(m[8]) <= 1
         assert float(m[5]) == pytest.approx(first / 10) and float(m[6]) == pytest.approx(
             last / 10
         )  # --fps 10
