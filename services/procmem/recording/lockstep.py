@@ -86,11 +86,12 @@ class AckGate:
         self._pending: collections.deque[int] = collections.deque()
         self._last_frame = -1
         ns = bus.cfg.namespace
-        alive = bus.alive_services()
         stages = keys.SERVICES[1 : keys.SERVICES.index(service) + 1] if service in keys.SERVICES else ()
-        self.watched = {name for name in alive if keys.service_of(name) in (*stages, service)}
-        """The stages up to the terminal (each replica of a scaled one): if one of them goes, the run
-        is played again."""
+        self.watched = {*stages, service}
+        """The stages up to the terminal (by service: every replica of a scaled one counts): if one of
+        them goes, the run is played again. Not filtered by a liveliness get (one sometimes answers
+        nothing at once, and that file then went unwatched): a stage that never ran sends no DELETE,
+        so it never counts as gone."""
         self._gone: set[str] = set()
         self._ack_sub = bus.listen(keys.ack_key(ns, "*"), lambda _k, p, e: self._on_ack(p, e))
         session = bus.session
@@ -122,7 +123,7 @@ class AckGate:
     def _on_token(self, sample: Any) -> None:
         name = str(sample.key_expr).rsplit("/", 1)[-1]
         with self._cond:
-            if name not in self.watched:
+            if keys.service_of(name) not in self.watched:
                 return
             if sample.kind == sample.kind.DELETE:
                 self._gone.add(name)
@@ -207,7 +208,7 @@ class AckGate:
         """The deadlock guard's one line: what was awaited, the last ack, who upstream is gone."""
         last = self._terminal()
         state = f"frame_seq={last.frame_seq}, controls={last.controls}" if last else "none"
-        alive = self._bus.alive_services()
+        alive = {keys.service_of(name) for name in self._bus.alive_services()}
         missing = sorted(s for s in self.watched if s not in alive)
         cause = (
             f"not alive: {', '.join(missing)}"
