@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from procmem.core.emart import ProceduralMemory
+from procmem.core.emart import MODES, ProceduralMemory
 from procmem.core.tasks import TASKS
 from procmem.persistence.memory_file import load_memory, save_memory
 
@@ -153,6 +153,25 @@ def test_save_load_round_trip(paper: ProceduralMemory, tmp_path) -> None:  # typ
 def test_empty_demonstration_is_refused() -> None:
     with pytest.raises(ValueError, match="empty"):
         ProceduralMemory().learn([])
+
+
+@pytest.mark.parametrize("params", [{}, {"vote": 3.0}, {"rho_f3": 0.7}])
+def test_recall_caches_kept_by_learning_equal_a_rebuild(params: dict[str, float]) -> None:
+    """``learn`` updates the F2-major copy of F3, the lengths and the counts in place (new nodes,
+    new executions and changed templates alike): every score equals a memory rebuilt from arrays."""
+    rng = np.random.default_rng(1)
+    mem = ProceduralMemory(**params)  # type: ignore[arg-type]
+    for i in range(120):
+        seq = [(f"o{rng.integers(4)}", f"a{rng.integers(3)}") for _ in range(rng.integers(1, 5))]
+        mem.learn(seq if i % 7 else seq[1:] or seq, f"t{rng.integers(3)}")
+        fresh = ProceduralMemory.from_arrays(mem.to_arrays(), mem.get_params())
+        cue = seq[: rng.integers(1, 4)]
+        for mode in MODES:
+            for a, b in zip(
+                mem.scores(mem.cue_nodes(cue), mode), fresh.scores(fresh.cue_nodes(cue), mode), strict=True
+            ):
+                assert np.array_equal(a, b)
+        assert mem.predict([cue]) == fresh.predict([cue]) and np.array_equal(mem.lengths(), fresh.lengths())
 
 
 def test_f2_lookup_equals_the_resonance_search() -> None:
@@ -320,6 +339,29 @@ def test_familiarity_and_known() -> None:
     assert not ProceduralMemory().known([("cup", "grasp")])  # nothing learned: no candidate
     with pytest.raises(ValueError, match="threshold"):
         ProceduralMemory(threshold=1.5)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_whole_demonstration_must_end_where_the_procedure_ends(mode: str) -> None:
+    """``complete``: a new task that starts like a known one but stops is familiar as a prefix,
+    not as a whole demonstration (the match from both sides, as learning checks with ``vote``)."""
+    pour = [("cup", "grasp"), ("cup", "move"), ("cup", "tilt"), ("cup", "place")]
+    mem = ProceduralMemory(mode=mode, whole_threshold=0.9)  # type: ignore[arg-type]
+    mem.learn(pour, "pour")
+    mem.learn(pour[:1], "touch")
+    start = pour[:2]
+    assert mem.known(start) and (mode != "prefix" or mem.familiarity(start) == 1.0)
+    assert mem.familiarity(pour, complete=True) == 1.0 and mem.known(pour, complete=True)
+    assert mem.familiarity(pour[:1], complete=True) == 1.0  # the best two-way match: touch
+    whole = mem.familiarity(start, complete=True)
+    assert 0.3 < whole < 0.9 and not mem.known(start, complete=True)
+    assert mode == "seed" or whole == 0.5  # two of pour's four steps
+    t, m = mem.scores(mem.cue_nodes(start))
+    t2, m2 = mem.scores(mem.cue_nodes(start), whole=True)
+    assert np.array_equal(t, t2) and np.all(m2 <= m)  # the choice is the cue's as before
+    assert mem.threshold_for(2) == 0.0 and mem.threshold_for(2, complete=True) == 0.9
+    with pytest.raises(ValueError, match="whole_threshold"):
+        ProceduralMemory(whole_threshold=-0.1)
 
 
 def test_consolidate_keeps_episodes_when_asked() -> None:

@@ -57,7 +57,7 @@ def test_order_matters_only_when_the_data_says_so() -> None:
     # only one-execution cues need order here (two are whole sequences): the readout of length 1
     assert ordered["mode"] == "seed" and ordered["readout"][0]["mode"] != "seed"
     one = tune([e.executions for e in both], [e.task for e in both], by_length=False)
-    assert one["mode"] != "seed" and "readout" not in one
+    assert one["mode"] != "seed" and all(set(e) <= {"threshold"} for e in one.get("readout", []))
     for params in (ordered, one):
         mem = ProceduralMemory(**params)
         for e in both:
@@ -116,3 +116,9 @@ def test_tuned_threshold_tells_a_new_task_from_known_ones() -> None:
     assert mem.known(data[0].executions)
     assert not mem.known([("cup", "grasp"), ("new", "move"), ("new", "place")])
     assert not mem.known([]) and not mem.known([("spaceship", "fly")])
+    # one execution tells nothing here (every task starts with it): that length's threshold is lower
+    assert mem.threshold_for(1) < params["threshold"] and mem.known([("cup", "grasp")])
+    # a whole demonstration that stops after a known task's first steps is new; a known one is not
+    new = [("cup", "grasp"), ("o0", "move")]
+    assert mem.known(new) and not mem.known(new, complete=True)
+    assert mem.known(data[0].executions, complete=True)

@@ -9,8 +9,9 @@ Examples::
 Random procedures of 3-8 executions over a vocabulary of ``--objects`` objects and the 5 actions,
 each named after one of ``--tasks`` tasks (seeded, so every run measures the same memories). At
 each size: the median and 95th-percentile time of ``recognize`` for a 3-execution prefix cue of a
-stored procedure (top 5 candidates, as the service publishes), and of ``learn`` for a new
-procedure. The memories are built incrementally.
+stored procedure (top 5 candidates, as the service publishes), of the first such ``recognize``
+after a ``learn`` ("after learn": what the service does when a demonstration ends and the next
+execution arrives), and of ``learn`` for a new procedure. The memories are built incrementally.
 """
 
 from __future__ import annotations
@@ -79,12 +80,15 @@ def run(args: argparse.Namespace) -> int:
             t0 = time.perf_counter()
             mem.recognize(cue, top=5)
             rec.append(time.perf_counter() - t0)
-        learn = []
+        learn, after = [], []
         for _ in range(args.learns):
             seq = procedure()
             t0 = time.perf_counter()
             mem.learn(seq, f"task{len(stored) % args.tasks}")
-            learn.append(time.perf_counter() - t0)
+            t1 = time.perf_counter()
+            mem.recognize(stored[rng.integers(len(stored))][:3], top=5)
+            after.append(time.perf_counter() - t1)
+            learn.append(t1 - t0)
             stored.append(seq)
         rows.append(
             {
@@ -92,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
                 "executions": mem.n_executions,
                 "recognize_ms_median": 1e3 * float(np.median(rec)),
                 "recognize_ms_p95": 1e3 * float(np.percentile(rec, 95)),
+                "after_learn_ms_median": 1e3 * float(np.median(after)),
+                "after_learn_ms_p95": 1e3 * float(np.percentile(after, 95)),
                 "learn_ms_median": 1e3 * float(np.median(learn)),
                 "learn_ms_p95": 1e3 * float(np.percentile(learn, 95)),
             }
@@ -109,11 +115,13 @@ def run(args: argparse.Namespace) -> int:
         f"{args.tasks} tasks"
     )
     print(
-        f"{'procedures':>10} {'F2 nodes':>8} {'recognize ms':>13} {'(p95)':>7} {'learn ms':>9} {'(p95)':>7}"
+        f"{'procedures':>10} {'F2 nodes':>8} {'recognize ms':>13} {'(p95)':>7} {'after learn':>11} {'(p95)':>7} "
+        f"{'learn ms':>9} {'(p95)':>7}"
     )
     for r in rows:
         print(
             f"{r['procedures']:>10} {r['executions']:>8} {r['recognize_ms_median']:>13.3f} "
-            f"{r['recognize_ms_p95']:>7.3f} {r['learn_ms_median']:>9.3f} {r['learn_ms_p95']:>7.3f}"
+            f"{r['recognize_ms_p95']:>7.3f} {r['after_learn_ms_median']:>11.3f} {r['after_learn_ms_p95']:>7.3f} "
+            f"{r['learn_ms_median']:>9.3f} {r['learn_ms_p95']:>7.3f}"
         )
     return 0

@@ -280,10 +280,16 @@ def _ablation(args: argparse.Namespace, episodes: list[Episode], head: str) -> i
 def _print_open_set(report: dict[str, Any], head: str) -> None:
     print(f"{head}; open set: each task left out of training in turn, its episodes must come out unknown")
     print(f"cues: {report['cues']['known']} of known tasks, {report['cues']['unknown']} of the left-out one")
-    print(f"{'k':>5} {'AUROC':>6} {'accuracy':>9} {'unknown rejected':>17} {'known and right':>16}")
+    print("AUROC of the familiarity less the memory's threshold for the cue (what known decides by), and of")
+    print(
+        "the familiarity alone; a cue whose episode ended before k executions is asked as a whole demonstration"
+    )
+    print(
+        f"{'k':>5} {'AUROC':>6} {'(familiarity)':>13} {'accuracy':>9} {'unknown rejected':>17} {'known and right':>16}"
+    )
     for k in report["k"]:
         print(
-            f"{k:>5} {report['auroc'][k]:>6.3f} {report['accuracy'][k]:>9.3f} "
+            f"{k:>5} {report['auroc'][k]:>6.3f} {report['auroc_familiarity'][k]:>13.3f} {report['accuracy'][k]:>9.3f} "
             f"{report['unknown_rejected'][k]:>17.3f} {report['known_right'][k]:>16.3f}"
         )
     print("AUROC with each task left out, per k: " + " ".join(f"{k:>5}" for k in report["k"]))

@@ -40,7 +40,7 @@ Pair = tuple[str, str]
 Mode = Literal["seed", "ordered", "prefix"]
 MODES: tuple[Mode, ...] = ("seed", "ordered", "prefix")
 RECALL_PARAMS = frozenset(
-    {"mode", "horizon", "vote", "threshold", "rho_f2_recall", "rho_f3_recall", "readout"}
+    {"mode", "horizon", "vote", "threshold", "whole_threshold", "rho_f2_recall", "rho_f3_recall", "readout"}
 )
 """Parameters that only shape recall: ``set_params`` may change them after learning."""
 READOUT_PARAMS = ("mode", "alpha_f3", "horizon", "vote", "rho_f2_recall", "rho_f3_recall", "threshold")
@@ -70,18 +70,30 @@ def _check_recall(p: Mapping[str, Any]) -> None:
         raise ValueError(f"horizon must be an integer >= 0, got {h!r}")
     if p["vote"] is not None and not p["vote"] >= 0:
         raise ValueError(f"vote must be None or >= 0, got {p['vote']!r}")
-    if not 0.0 <= p["threshold"] <= 1.0:
-        raise ValueError(f"threshold must be in [0, 1], got {p['threshold']!r}")
+    for k in ("threshold", "whole_threshold"):
+        if k in p and not 0.0 <= p[k] <= 1.0:
+            raise ValueError(f"{k} must be in [0, 1], got {p[k]!r}")
     if not p["alpha_f3"] > 0:
         raise ValueError(f"alpha_f3 must be > 0, got {p['alpha_f3']!r}")
+
+
+def _put(cache: np.ndarray | None, j: int, value: float) -> np.ndarray | None:
+    """A per-procedure cache with entry ``j`` set (appended for a new procedure); None stays None."""
+    if cache is None:
+        return None
+    if j == cache.size:
+        return np.append(cache, value)
+    cache[j] = value
+    return cache
 
 
 class ProceduralMemory:
     """The EM-ART of the paper. Parameters default to docs/memory.md's (the paper gives none).
 
     ``mode``, ``horizon`` and ``vote`` shape recall (module docstring); ``threshold`` is the
-    familiarity below which a cue counts as a task never demonstrated (``known``); ``episodes``
-    makes ``consolidate`` keep every demonstration as its own procedure.
+    familiarity below which a cue counts as a task never demonstrated (``known``),
+    ``whole_threshold`` the same for a whole demonstration (``complete``); ``episodes`` makes
+    ``consolidate`` keep every demonstration as its own procedure.
     """
 
     def __init__(
@@ -101,6 +113,7 @@ class ProceduralMemory:
         horizon: int = 0,
         vote: float | None = None,
         threshold: float = 0.0,
+        whole_threshold: float = 0.0,
         episodes: bool = False,
         readout: Sequence[Mapping[str, Any]] | None = None,
         forgetting: bool = False,
@@ -123,6 +136,7 @@ class ProceduralMemory:
         self.horizon = horizon
         self.vote = vote
         self.threshold = threshold
+        self.whole_threshold = whole_threshold
         self.episodes = episodes
         self.readout = None if readout is None else [dict(r) for r in readout]
         self.forgetting = forgetting
@@ -145,12 +159,12 @@ class ProceduralMemory:
             _check_recall({**self._own(), **entry})
 
     def _own(self) -> dict[str, Any]:
-        return {k: getattr(self, k) for k in READOUT_PARAMS}
+        return {k: getattr(self, k) for k in (*READOUT_PARAMS, "whole_threshold")}
 
     def recall_params(self, steps: int) -> dict[str, Any]:
         """The recall parameters for a cue of ``steps`` executions: ``readout[steps - 1]`` over the
         memory's own (cues longer than ``readout`` and memories without one use the memory's own)."""
-        own = self._own()
+        own = {k: getattr(self, k) for k in READOUT_PARAMS}
         if self.readout and 1 <= steps <= len(self.readout):
             own.update(self.readout[steps - 1])
         return own
@@ -298,7 +312,7 @@ class ProceduralMemory:
             self.demonstrations_.append(1)
         else:
             self.demonstrations_[j] += 1
-        self._changed()
+        self._learned(j)
         if self.forgetting:
             self._prune()
         return j
@@ -341,6 +355,23 @@ class ProceduralMemory:
         self._lengths = self._transposed = self._demos = None
         self._recall_cache.clear()
 
+    def _learned(self, j: int) -> None:
+        """Keep the recall caches up to date after F3 node ``j`` learned (new or changed): one
+        column of the F2-major copy, one length, one count (a rebuild copies every weight)."""
+        self._recall_cache.clear()
+        w = self.f3_.weights_[0]
+        n3, n2 = w.shape
+        buf = self._transposed
+        if buf is not None and (buf.shape[0] < n2 or buf.shape[1] < n3):
+            rows, cols = buf.shape
+            grown = np.zeros((max(rows, n2 + n2 // 4), max(cols, n3 + n3 // 2)))
+            grown[:rows, :cols] = buf
+            buf = self._transposed = grown
+        if buf is not None:
+            buf[:n2, j] = w[j]  # new F2 rows are zero in every stored procedure, as in the buffer
+        self._lengths = _put(self._lengths, j, float((w[j] > EPS).sum()))
+        self._demos = _put(self._demos, j, float(self.demonstrations_[j]))
+
     # -- recall ---------------------------------------------------------------------------------
 
     def cue_nodes(self, cue: Iterable[Sequence[str]], rho: float | None = None) -> list[int]:
@@ -376,10 +407,14 @@ class ProceduralMemory:
         *,
         alpha: float | None = None,
         horizon: int | None = None,
+        whole: bool = False,
     ) -> tuple[np.ndarray, np.ndarray]:
         """T and m of every F3 node for the cue whose F2 nodes are ``nodes`` (vectorised over F3).
 
         ``mode``, ``alpha`` (the choice alpha_f3) and ``horizon`` default to the memory's own.
+        ``whole``: the cue is a whole demonstration, so m is the match from both sides,
+        |y ^ w| / max(|y|, |w|) in the mode's code (as ``learn`` checks with ``vote``): a procedure
+        that goes on past the cue no longer matches it fully.
         """
         mode = mode or self.mode
         alpha = self.alpha_f3 if alpha is None else alpha
@@ -392,7 +427,8 @@ class ProceduralMemory:
         w = self._by_execution()[idx]  # (cue steps, procedures), contiguous rows
         if mode == "seed":
             inter = np.minimum(w, yc).sum(axis=0)
-            return inter / (alpha + self.f3_.norms(0)), inter / yc.sum()
+            norms = self.f3_.norms(0)
+            return inter / (alpha + norms), inter / (np.maximum(yc.sum(), norms) if whole else yc.sum())
         lengths = self.lengths()
         if mode == "prefix":
             n = len(nodes)
@@ -405,20 +441,22 @@ class ProceduralMemory:
             aligned = self._gradient(n)[::-1][np.clip(ahead, 0, n - 1)]  # exactly the cue's values
             inter = ((1.0 - np.abs(yc - aligned)) * seen).sum(axis=0)
             steps = np.minimum(lengths, n + horizon)
-            return inter / (alpha + steps), inter / n
+            return inter / (alpha + steps), inter / (np.maximum(lengths, n) if whole else n)
         yhat = yc * (1.0 - self.tau) ** np.maximum(lengths - len(nodes), 0)
         term = np.minimum(yhat, w) + np.minimum(1.0 - yhat, 1.0 - w)
         inter = (term * (w > EPS)).sum(axis=0)
-        return inter / (alpha + lengths), inter / len(nodes)
+        return inter / (alpha + lengths), inter / (np.maximum(lengths, len(nodes)) if whole else len(nodes))
 
     def _by_execution(self) -> np.ndarray:
-        """F3 weights transposed (F2 node -> every procedure), cached until the next learning."""
+        """F3 weights transposed (F2 node -> every procedure): a buffer kept up to date by
+        ``learn`` (grown by a quarter in F2, a half in F3), rebuilt after any other change."""
+        w = self.f3_.weights_[0]
         if self._transposed is None:
-            self._transposed = np.ascontiguousarray(self.f3_.weights_[0].T)
-        return self._transposed
+            self._transposed = np.ascontiguousarray(w.T)
+        return self._transposed[: w.shape[1], : w.shape[0]]
 
     def lengths(self) -> np.ndarray:
-        """Steps stored in each procedure (nonzero F3 weights), cached until the next learning."""
+        """Steps stored in each procedure (nonzero F3 weights), cached (``_learned``)."""
         if self._lengths is None:
             self._lengths = (self.f3_.weights_[0] > EPS).sum(axis=1).astype(float)
         return self._lengths
@@ -502,21 +540,39 @@ class ProceduralMemory:
             names.append(self.names_[best[0]] if best.size else None)
         return names
 
-    def familiarity(self, cue: Iterable[Sequence[str]], *, mode: Mode | None = None) -> float:
+    def familiarity(
+        self, cue: Iterable[Sequence[str]], *, mode: Mode | None = None, complete: bool = False
+    ) -> float:
         """How well the memory knows a cue: the best candidate's match m times the share of the
-        cue's executions that resonate with a stored one (0 when there is no candidate)."""
+        cue's executions that resonate with a stored one (0 when there is no candidate).
+
+        ``complete``: the cue is a whole demonstration (its end was seen), so familiar means that a
+        stored procedure resonates with it from both sides (``scores(whole=True)``; the best such
+        match): a new task that starts like a known one but stops differs from it.
+        """
         pairs = [(str(o), str(a)) for o, a in cue]
-        _, _, m, best, _ = self._recall(pairs, mode, 1)
+        nodes, t, m, best, p = self._recall(pairs, mode, 1)
         if not best.size:
             return 0.0
-        return min(float(m[best[0]]), 1.0) * sum(map(self._stored, pairs)) / len(pairs)
+        match = float(m[best[0]])
+        if complete:
+            _, both = self.scores(nodes, p["mode"], alpha=p["alpha_f3"], horizon=p["horizon"], whole=True)
+            match = float(both[t > 0].max())
+        return min(match, 1.0) * sum(map(self._stored, pairs)) / len(pairs)
 
-    def known(self, cue: Iterable[Sequence[str]], *, mode: Mode | None = None) -> bool:
-        """False for a cue that looks like no demonstrated task (familiarity below the threshold
-        of the cue's length, ``recall_params``)."""
+    def threshold_for(self, steps: int, complete: bool = False) -> float:
+        """The familiarity below which a cue of ``steps`` executions is not ``known``:
+        ``whole_threshold`` for a whole demonstration, else the threshold of its length."""
+        return self.whole_threshold if complete else float(self.recall_params(steps)["threshold"])
+
+    def known(
+        self, cue: Iterable[Sequence[str]], *, mode: Mode | None = None, complete: bool = False
+    ) -> bool:
+        """False for a cue that looks like no demonstrated task (familiarity below
+        ``threshold_for`` its length, or a whole demonstration's)."""
         pairs = [(str(o), str(a)) for o, a in cue]
-        f = self.familiarity(pairs, mode=mode)
-        return f > 0.0 and f >= self.recall_params(len(pairs))["threshold"]
+        f = self.familiarity(pairs, mode=mode, complete=complete)
+        return f > 0.0 and f >= self.threshold_for(len(pairs), complete)
 
     def _stored(self, pair: Pair) -> bool:
         """Whether an execution resonates with an F2 node at the learning vigilance."""

@@ -225,12 +225,16 @@ def auroc(positive: Sequence[float], negative: Sequence[float]) -> float:
 def open_set(episodes: Sequence[Episode]) -> dict[str, Any]:
     """Leave one task out of training, on top of the folds: its episodes must come out unknown.
 
-    Per cue length (KS, and WHOLE for the whole episode): AUROC of the familiarity score for
-    telling unknown from known cues (over all left-out tasks, and per task), and accuracy on both
-    (a known cue is right when known and recognised as its task, an unknown one when not known).
+    Per cue length (KS, and WHOLE for the whole episode; an episode that ended before its k-th
+    execution is asked as a whole demonstration, as the robot saw it end): AUROC for telling unknown
+    from known cues of the familiarity, and of the familiarity less the memory's threshold for
+    that cue (what ``known`` decides by), over all left-out tasks and per task; accuracy on both (a
+    known cue is right when known and recognised as its task, an unknown one when not known).
     """
     lengths = (*KS, WHOLE)
-    fam: dict[int, dict[bool, list[float]]] = {k: {True: [], False: []} for k in lengths}
+    scores: dict[str, dict[int, dict[bool, list[float]]]] = {
+        s: {k: {True: [], False: []} for k in lengths} for s in ("familiarity", "margin")
+    }
     by_task: dict[str, dict[int, dict[bool, list[float]]]] = {}
     right: dict[int, dict[bool, int]] = {k: {True: 0, False: 0} for k in lengths}
     count: dict[bool, int] = {True: 0, False: 0}
@@ -247,21 +251,26 @@ def open_set(episodes: Sequence[Episode]) -> dict[str, Any]:
                 count[unknown] += 1
                 for k in lengths:
                     cue = e.executions[:k] if k else e.executions
-                    f = mem.familiarity(cue)
-                    known = mem.known(cue)
-                    fam[k][unknown].append(f)
-                    mine[k][unknown].append(f)
+                    whole = not k or k > len(e.executions)
+                    f = mem.familiarity(cue, complete=whole)
+                    margin = f - mem.threshold_for(len(cue), whole)
+                    known = mem.known(cue, complete=whole)
+                    scores["familiarity"][k][unknown].append(f)
+                    scores["margin"][k][unknown].append(margin)
+                    mine[k][unknown].append(margin)
                     right[k][unknown] += (
                         (not known) if unknown else (known and mem.predict([cue])[0] == e.task)
                     )
     name = {k: str(k) if k else "whole" for k in lengths}
+
+    def roc(v: dict[bool, list[float]]) -> float:
+        return auroc([-f for f in v[True]], [-f for f in v[False]])
+
     return {
         "k": [name[k] for k in lengths],
-        "auroc": {name[k]: auroc([-f for f in fam[k][True]], [-f for f in fam[k][False]]) for k in lengths},
-        "auroc_by_task": {
-            task: {name[k]: auroc([-f for f in v[k][True]], [-f for f in v[k][False]]) for k in lengths}
-            for task, v in by_task.items()
-        },
+        "auroc": {name[k]: roc(scores["margin"][k]) for k in lengths},
+        "auroc_familiarity": {name[k]: roc(scores["familiarity"][k]) for k in lengths},
+        "auroc_by_task": {task: {name[k]: roc(v[k]) for k in lengths} for task, v in by_task.items()},
         "accuracy": {
             name[k]: (right[k][True] + right[k][False]) / max(1, sum(count.values())) for k in lengths
         },

@@ -142,11 +142,18 @@ def tune(
     for i in per_length:
         theirs = {**_DEFAULTS, **_readout(options[i])}
         entries.append({k: theirs[k] for k in READOUT_PARAMS if theirs[k] != mine[k]})
+    if any(entries):
+        chosen["readout"] = entries
+    *short, chosen["threshold"], chosen["whole_threshold"] = _thresholds(chosen, seqs, labels, fold)
+    for band, t in zip(BANDS, short, strict=False):
+        for n in band:
+            if t != chosen["threshold"]:
+                entries[n - 1]["threshold"] = t
     while entries and not entries[-1]:
         entries.pop()
+    chosen.pop("readout", None)
     if entries:
         chosen["readout"] = entries
-    chosen["threshold"] = _threshold(chosen, seqs, labels, fold)
     return chosen
 
 
@@ -223,14 +230,26 @@ def _correct(
     return right
 
 
-def _threshold(params: dict[str, Any], seqs: list[list[Pair]], labels: list[str], fold: list[int]) -> float:
-    """The familiarity threshold with the best balanced accuracy, each task left out in turn."""
+def open_cues(sequence: Sequence[Pair]) -> list[tuple[list[Pair], int, bool]]:
+    """The open-set cues of a sequence: (cue, weight, whole demonstration?). The first k executions
+    for each k in KS the sequence reaches (not yet known to be whole), and the whole sequence,
+    weighted once more for each k it falls short of (its end was seen before the k-th execution)."""
+    out = [(list(sequence[:k]), 1, False) for k in KS if k <= len(sequence)]
+    return [*out, (list(sequence), 1 + sum(k > len(sequence) for k in KS), True)]
+
+
+def _thresholds(
+    params: dict[str, Any], seqs: list[list[Pair]], labels: list[str], fold: list[int]
+) -> list[float]:
+    """Familiarity thresholds with the best balanced accuracy, each task left out in turn: one per
+    band of cue lengths (BANDS; the last for every longer cue) and one for whole demonstrations."""
     tasks = list(dict.fromkeys(labels))
     n_folds = max(fold) + 1
     if len(tasks) < 2 or n_folds < 2:
-        return 0.0
-    known: list[tuple[float, int]] = []
-    unknown: list[tuple[float, int]] = []
+        return [0.0] * (len(BANDS) + 1)
+    band = {n: b for b, lengths in enumerate(BANDS) for n in lengths}
+    known: list[list[tuple[float, int]]] = [[] for _ in range(len(BANDS) + 1)]
+    unknown: list[list[tuple[float, int]]] = [[] for _ in range(len(BANDS) + 1)]
     for t, task in enumerate(tasks):
         held = t % n_folds
         train = [i for i, name in enumerate(labels) if name != task and fold[i] != held]
@@ -240,8 +259,10 @@ def _threshold(params: dict[str, Any], seqs: list[list[Pair]], labels: list[str]
         for i, name in enumerate(labels):
             if name == task or fold[i] == held:
                 out = unknown if name == task else known
-                out += [(mem.familiarity(cue), n) for cue, n in cues(seqs[i])]
-    return best_threshold(known, unknown)
+                for cue, n, whole in open_cues(seqs[i]):
+                    b = len(BANDS) if whole else band.get(len(cue), len(BANDS) - 1)
+                    out[b].append((mem.familiarity(cue, complete=whole), n))
+    return [best_threshold(k, u) for k, u in zip(known, unknown, strict=True)]
 
 
 def best_threshold(known: Sequence[tuple[float, int]], unknown: Sequence[tuple[float, int]]) -> float:
