@@ -96,6 +96,7 @@ def test_cad120_parser_and_eval(tmp_path: Path) -> None:
         "vote",
         "rho_f2_recall",
         "threshold",
+        "whole_threshold",
     }
 
 
