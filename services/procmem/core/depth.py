@@ -16,8 +16,8 @@ import numpy as np
 
 @functools.cache
 def _kernel(radius: int, sigma_space: float, sigma_color: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(dy, dx, spatial weight) per window offset, and the 256-entry colour weight table."""
-    dy, dx = np.mgrid[-radius : radius + 1, -radius : radius + 1]
+    """(dy, dx) int32 and the spatial weight per window offset, and the 256-entry colour weight table."""
+    dy, dx = np.mgrid[-radius : radius + 1, -radius : radius + 1].astype(np.int32)
     spatial = np.exp(-(dy**2 + dx**2) / (2.0 * sigma_space**2)).astype(np.float32).ravel()
     color = np.exp(-(np.arange(256, dtype=np.float32) ** 2) / (2.0 * sigma_color**2)).astype(np.float32)
     return np.stack([dy.ravel(), dx.ravel()]), spatial, color
@@ -32,6 +32,19 @@ def _color_weights(grey: np.ndarray, centre: np.ndarray, table: np.ndarray) -> n
     return cv2.LUT(diff, table)
 
 
+MAX_REMAP = 32766
+"""Columns of one ``cv2.remap`` output at most (OpenCV's limit is below ``SHRT_MAX``)."""
+
+
+def _gather(image: np.ndarray, maps: np.ndarray) -> np.ndarray:
+    """The pixels of ``image`` at the (x, y) int16 pairs of ``maps`` (K, N, 2), 0 outside it."""
+    parts = [
+        cv2.remap(image, maps[:, i : i + MAX_REMAP], None, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT)
+        for i in range(0, maps.shape[1], MAX_REMAP)
+    ]
+    return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+
+
 def fill_holes(
     depth: np.ndarray,
     grey: np.ndarray,
@@ -43,7 +56,8 @@ def fill_holes(
     """Fill zero pixels of float ``depth`` (HxW) from valid neighbours of similar grey level.
 
     Returns a new float32 array; holes with no valid neighbour in the window stay 0. Arrays
-    are (window offset, hole): long rows keep numpy's per-call overhead small.
+    are (window offset, hole): long rows keep numpy's per-call overhead small. The neighbours are
+    gathered by ``cv2.remap`` (nearest pixel, 0 outside the image), cheaper than numpy's take.
     """
     depth = np.asarray(depth, np.float32)
     out = depth.copy()
@@ -51,24 +65,24 @@ def fill_holes(
     valid = (depth > 0).view(np.uint8)
     # only holes with a valid pixel in their window can be filled: skip large empty areas
     reachable = cv2.dilate(valid, np.ones((2 * r + 1, 2 * r + 1), np.uint8))
-    holes = np.flatnonzero(reachable > valid)
-    if holes.size == 0:
+    holes = cv2.findNonZero(cv2.compare(reachable, valid, cv2.CMP_GT))  # (N, 1, 2) x, y
+    if holes is None:
         return out
-    h, w = depth.shape
     offsets, spatial, color = _kernel(radius, sigma_space, sigma_color)
-    dpad = cv2.copyMakeBorder(depth, r, r, r, r, cv2.BORDER_CONSTANT, value=0).ravel()
-    gpad = cv2.copyMakeBorder(np.asarray(grey, np.uint8), r, r, r, r, cv2.BORDER_REPLICATE).ravel()
-    wp = w + 2 * r
-    centre = holes + (holes // w) * (2 * r) + (r * wp + r)
-    idx = (offsets[0] * wp + offsets[1])[:, None] + centre[None, :]
-    dq = np.take(dpad, idx)
-    weight = _color_weights(np.take(gpad, idx), gpad[centre], color)
+    # every neighbour's (x, y) as the int16 pair of a remap map, made by one int32 addition of
+    # packed pairs; a pair whose x falls left of the image gets the wrong y, which changes
+    # nothing: it lies outside the image either way, where depth is 0 and so is its weight
+    packed = holes.astype(np.int16).view(np.int32).reshape(1, -1)
+    maps = (packed + (offsets[1] + 65536 * offsets[0])[:, None]).view(np.int16).reshape(len(spatial), -1, 2)
+    dq, gq = _gather(depth, maps), _gather(np.asarray(grey, np.uint8), maps)
+    weight = _color_weights(gq, gq[len(spatial) // 2], color)  # the middle offset is (0, 0)
     weight *= dq > 0
     # the spatial weights as one matrix-vector product per sum (BLAS) over the offsets
     den = spatial @ weight
     num = spatial @ np.multiply(weight, dq, out=dq)
     filled = np.divide(num, den, out=np.zeros_like(num), where=den > 0)
-    out.ravel()[holes] = filled
+    xs, ys = holes.reshape(-1, 2).T
+    out[ys, xs] = filled
     return out
 
 

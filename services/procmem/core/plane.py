@@ -210,4 +210,7 @@ def heights(depth: np.ndarray, plane: Plane, intr: Intrinsics) -> np.ndarray:
     a, b, c = (np.float32(v) for v in plane.normal)
     # a * x/z + b * y/z + c per pixel, as a sum of a row and a column term
     scale = (a * xn[:1] + c) + b * yn[:, :1]
-    return depth * scale + np.float32(plane.d) * (depth > 0).view(np.uint8)
+    out = np.multiply(depth, scale, out=scale)
+    out += np.float32(plane.d)
+    out[depth <= 0] = 0
+    return out
