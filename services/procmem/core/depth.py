@@ -13,6 +13,8 @@ import functools
 import cv2
 import numpy as np
 
+from procmem.core.skin import square
+
 
 @functools.cache
 def _kernel(radius: int, sigma_space: float, sigma_color: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -28,7 +30,9 @@ def _color_weights(grey: np.ndarray, centre: np.ndarray, table: np.ndarray) -> n
     hole's ``centre`` level, looked up by grey difference in ``table`` (``_kernel``'s third
     array); OpenCV's absdiff and table lookup
     take a fraction of the time of numpy's widening subtraction and fancy indexing."""
-    diff = cv2.absdiff(grey, np.broadcast_to(centre, grey.shape).copy())
+    centres = np.empty_like(grey)
+    centres[:] = centre
+    diff = cv2.absdiff(grey, centres)
     return cv2.LUT(diff, table)
 
 
@@ -64,7 +68,7 @@ def fill_holes(
     r = radius
     valid = (depth > 0).view(np.uint8)
     # only holes with a valid pixel in their window can be filled: skip large empty areas
-    reachable = cv2.dilate(valid, np.ones((2 * r + 1, 2 * r + 1), np.uint8))
+    reachable = cv2.dilate(valid, square(2 * r + 1))
     holes = cv2.findNonZero(cv2.compare(reachable, valid, cv2.CMP_GT))  # (N, 1, 2) x, y
     if holes is None:
         return out

@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from procmem.core.plane import Intrinsics
-from procmem.core.skin import SQUARE3, Blob
+from procmem.core.skin import SQUARE3, Blob, square
 
 Window = tuple[slice, slice]
 
@@ -85,7 +85,7 @@ def view_edge(depth: np.ndarray, near: Window) -> np.ndarray:
         out[:, -1] = 1
     if not out.any():
         return np.zeros((rows.stop - rows.start, cols.stop - cols.start), bool)
-    grown = cv2.dilate(out, np.ones((2 * BORDER + 1, 2 * BORDER + 1), np.uint8)).view(bool)
+    grown = cv2.dilate(out, square(2 * BORDER + 1)).view(bool)
     return grown[rows.start - y0 : rows.stop - y0, cols.start - x0 : cols.stop - x0]
 
 
@@ -189,7 +189,7 @@ def hand_end(
     bx, by, bw, bh = blob.box
     local = blob.mask[by : by + bh, bx : bx + bw]
     xs, ys = cv2.findNonZero(local.view(np.uint8)).reshape(-1, 2).T + np.array([[bx], [by]], np.int32)
-    entry_x, entry_y = entry[0].mean(), entry[1].mean()
+    entry_x, entry_y = (np.add.reduce(v, dtype=np.float64) / len(v) for v in entry)  # their means
     tip = int(np.argmax((xs - entry_x) ** 2 + (ys - entry_y) ** 2))
     zs = depth[ys, xs]
     z = float(zs[tip]) or float(np.median(zs))
@@ -266,7 +266,7 @@ def structures(body: Body, ring: np.ndarray | None) -> np.ndarray:
         return np.zeros(body.surface.shape, bool)
     n, labels = cv2.connectedComponents(opened, connectivity=4)
     drop = np.zeros(n, bool)
-    reaching = np.unique(labels[outside])
+    reaching = np.flatnonzero(np.bincount(labels[outside], minlength=1))  # labels outside, sorted
     if reaching[-1:].any():
         # what stands on the table (its lowest points on the tabletop) is an object even where the
         # visible tabletop ends in front of it (a tall box at the far edge hides the table behind it)
@@ -275,7 +275,7 @@ def structures(body: Body, ring: np.ndarray | None) -> np.ndarray:
     drop[labels[crossing]] = True
     drop[0] = False
     if ring is not None:
-        for k in np.unique(labels[ring[body.near]]).tolist():
+        for k in np.flatnonzero(np.bincount(labels[ring[body.near]], minlength=1)).tolist():
             if drop[k]:
                 own = labels == k
                 drop[k] = 2 * np.count_nonzero(own & body.space) <= np.count_nonzero(own)

@@ -198,7 +198,7 @@ def fit_plane(
             break  # the same inliers would give the same plane again
         normal, d = _refit(points[inliers])
         fitted = inliers
-    fraction = float((np.abs(points @ normal + d) < threshold).mean())
+    fraction = np.count_nonzero(np.abs(points @ normal + d) < threshold) / n
     if fraction < min_inlier_fraction:
         return None
     return Plane(normal=normal, d=d, inlier_fraction=fraction, iterations=iterations)

@@ -26,7 +26,7 @@ from procmem.core.depth import depth_edges, fill_holes, height_steps
 from procmem.core.hand import HAND_CANDIDATES, Body, find_hand, structures, view_edge
 from procmem.core.plane import Intrinsics, Plane, heights, sample_grid
 from procmem.core.regions import Region, RegionParams, Window, pixel_scale
-from procmem.core.skin import SkinHistogram, even_window, skin_blobs, skin_rule
+from procmem.core.skin import SkinHistogram, even_window, skin_blobs, skin_rule, square
 from procmem.core.table import Candidate, Extent, extent, find_table, inside
 
 
@@ -76,7 +76,7 @@ def _grown(mask: np.ndarray, box: list[int], shape: tuple[int, ...], side: int) 
     local = np.zeros((window[0].stop - y0, window[1].stop - x0), np.uint8)
     local[y - y0 : y - y0 + h, x - x0 : x - x0 + w] = mask
     out = np.zeros(shape[:2], bool)
-    out[window] = cv2.dilate(local, np.ones((side, side), np.uint8)).view(bool)
+    out[window] = cv2.dilate(local, square(side)).view(bool)
     return out
 
 

@@ -7,6 +7,7 @@ A fixed rule also fires on reddish objects, so callers keep only the largest ski
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -16,8 +17,16 @@ YCRCB_LOW = np.array([0, 133, 77], np.uint8)
 """Lower (Y, Cr, Cb) bounds; OpenCV's channel order is Y, Cr, Cb."""
 YCRCB_HIGH = np.array([255, 173, 127], np.uint8)
 BINS = 32
-SQUARE3 = np.ones((3, 3), np.uint8)
-"""The 3x3 structuring element of the openings (made once, not per call)."""
+
+
+@functools.cache
+def square(side: int) -> np.ndarray:
+    """The ``side`` x ``side`` structuring element of a dilation or opening (made once per size)."""
+    return np.ones((side, side), np.uint8)
+
+
+SQUARE3 = square(3)
+"""The 3x3 structuring element of the openings."""
 
 
 def skin_rule(bgr: np.ndarray) -> np.ndarray:
@@ -115,16 +124,19 @@ def skin_blobs(
     # open and label around the set pixels only; the one-pixel margin keeps the opening exact
     rows, cols = even_window(x + cols.start, y + rows.start, w, h, margin=1)
     opened = cv2.morphologyEx(mask[rows, cols], cv2.MORPH_OPEN, SQUARE3)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
-    areas = stats[1:, cv2.CC_STAT_AREA]
+    # the labels of connectedComponentsWithStats, whose statistics pass costs more than the
+    # labelling; areas by counting labels, boxes only for the regions kept
+    n, labels = cv2.connectedComponents(opened, connectivity=8)
+    areas = np.bincount(labels.ravel(), minlength=n)[1:]
     blobs = []
     for k in 1 + np.argsort(-areas, kind="stable")[:limit]:
-        area = int(stats[k, cv2.CC_STAT_AREA])
+        area = int(areas[k - 1])
         if area < min_area:
             break
-        bx, by, bw, bh = (int(v) for v in stats[k, :4])
+        own = labels == k
+        bx, by, bw, bh = cv2.boundingRect(own.view(np.uint8))
         full = np.zeros(mask.shape, bool)
-        full[rows, cols] = labels == k
+        full[rows, cols] = own
         blobs.append(Blob(mask=full, box=[bx + cols.start, by + rows.start, bw, bh], area=area))
     return blobs
 
