@@ -194,11 +194,11 @@ def fit_plane(
         inliers = np.abs(points @ normal + d) < threshold
         if np.count_nonzero(inliers) < 3:
             return None
-        if fitted is not None and np.array_equal(inliers, fitted):
+        if fitted is not None and inliers.tobytes() == fitted.tobytes():
             break  # the same inliers would give the same plane again
         normal, d = _refit(points[inliers])
         fitted = inliers
-    fraction = np.count_nonzero(np.abs(points @ normal + d) < threshold) / n
+    fraction = int(np.count_nonzero(np.abs(points @ normal + d) < threshold)) / n
     if fraction < min_inlier_fraction:
         return None
     return Plane(normal=normal, d=d, inlier_fraction=fraction, iterations=iterations)

@@ -207,8 +207,9 @@ def _split_plates(
     # pixels at most ``plate`` above the table, counted per label in one pass: most regions
     # (anything taller than a plate) fail the first test below without a look at their pixels
     low_counts = np.bincount(labels[h <= params.plate], minlength=len(stats)).tolist()
+    boxes = stats.tolist()  # plain ints, cheaper than numpy rows; a split changes only its own row
     for k in ks:
-        x, y, w, hh, area = stats[k, :5]
+        x, y, w, hh, area = boxes[k]
         if area < 2 * min_area or 2 * low_counts[k] < area:  # half of it flat and min_area above
             continue
         sl = (slice(y, y + hh), slice(x, x + w))
@@ -267,7 +268,7 @@ def objects(
     min_area = params.min_area * pixel_scale(h.shape[1]) ** 2
     ks = [k for k in range(1, len(stats)) if k not in arm]
     stats, bases = _split_plates(labels, stats, ks, hw, params, min_area)
-    order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if k not in arm]
+    order = [k for k in (np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1).tolist() if k not in arm]
     oy, ox = window[0].start, window[1].start
     rows = stats.tolist()  # plain ints: cheaper than numpy scalars for a few boxes
     objects = []

@@ -125,7 +125,7 @@ def segment(
     found = find_hand(blobs, body, depth, intr, params.hand_length)
     hand, ring = None, None
     if found is not None:
-        hand = regions.region(found.mask, found.box, int(found.mask.sum()), depth, h, grey, intr)
+        hand = regions.region(found.mask, found.box, int(np.count_nonzero(found.mask)), depth, h, grey, intr)
         k = 2 * params.hand_margin * scale + 1
         ring = _grown(found.mask, found.box, h.shape, k + 4 * scale)
         free &= ~_grown(found.blob.mask[_box_slices(found.blob.box)], found.blob.box, h.shape, k)[near]
