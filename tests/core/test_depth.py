@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from procmem.core.depth import depth_edges, fill_holes
 
@@ -35,6 +36,34 @@ def test_hole_value_is_the_weighted_mean_of_valid_neighbours():
     depth = np.array([[1.0, 0.0, 3.0]], np.float32)
     out = fill_holes(depth, np.zeros((1, 3), np.uint8), radius=1)
     assert abs(out[0, 1] - 2.0) < 1e-6  # equal distance and colour: plain mean
+
+
+def test_holes_at_the_image_edge_are_filled_from_pixels_inside_it():
+    depth = np.full((6, 7), 3.0, np.float32)
+    depth[:, 0] = 0.0  # holes on the left edge (their neighbours' x would be -1 and -2)
+    depth[:, 1] = 2.0
+    depth[0, :] = 0.0  # and on the top edge
+    grey = np.zeros((6, 7), np.uint8)
+    out = fill_holes(depth, grey, radius=2)
+    dy, dx = np.mgrid[-2:3, -2:3]
+    spatial = np.exp(-(dy**2 + dx**2) / (2.0 * 1.5**2))
+    for y, x in [(0, 0), (3, 0), (5, 0), (0, 4), (0, 6)]:
+        inside = (y + dy >= 0) & (y + dy < 6) & (x + dx >= 0) & (x + dx < 7)
+        values = np.where(inside, depth[np.clip(y + dy, 0, 5), np.clip(x + dx, 0, 6)], 0.0)
+        weight = spatial * (values > 0)
+        assert abs(out[y, x] - (weight * values).sum() / weight.sum()) < 1e-6
+
+
+def test_filling_many_holes_in_pieces_gives_the_same_depth(monkeypatch: pytest.MonkeyPatch) -> None:
+    from procmem.core import depth as module
+
+    rng = np.random.default_rng(3)
+    depth = rng.uniform(0.5, 2.0, (30, 40)).astype(np.float32)
+    depth[rng.random((30, 40)) < 0.3] = 0.0
+    grey = rng.integers(0, 255, (30, 40), dtype=np.uint8)
+    whole = fill_holes(depth, grey)
+    monkeypatch.setattr(module, "MAX_REMAP", 7)  # the gathers of one call in several remaps
+    assert fill_holes(depth, grey).tobytes() == whole.tobytes()
 
 
 def test_depth_edges_mark_the_far_side_only():
