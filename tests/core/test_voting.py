@@ -114,10 +114,11 @@ def test_blips_shorter_than_the_minimum_are_absorbed() -> None:
     assert [s.label for s in got] == [POT_GRASP]
     assert (got[0].first_seq, got[0].last_seq, got[0].frames) == (0, 18, 19)
     assert got[0].vote_share == pytest.approx(16 / 19)
-    # with min_frames 3 the blip is an execution of its own, splitting the grasp
+    # with min_frames 3 the blip is an execution of its own, splitting the grasp (a move of the
+    # pot in hand, whatever its frames name)
     assert [s.label for s in vote(stream, window_s=0, min_duration_s=0.2)] == [
         POT_GRASP,
-        BOTTLE_MOVE,
+        POT_MOVE,
         POT_GRASP,
     ]
 
@@ -126,13 +127,14 @@ def test_the_window_majority_removes_isolated_flips() -> None:
     stream = frames((POT_GRASP, 6), (CUP_TILT, 1), (POT_GRASP, 1), (BOTTLE_MOVE, 1), (POT_GRASP, 6))
     got = vote(stream, window_s=0.4, min_duration_s=0.1)
     assert [s.label for s in got] == [POT_GRASP]
-    # without a window, min_frames 2 alone absorbs them too; with neither, every flip is an execution
+    # without a window, min_frames 2 alone absorbs them too; with neither, every flip is an
+    # execution (of the pot in hand)
     assert [s.label for s in vote(stream, window_s=0, min_duration_s=0.1)] == [POT_GRASP]
     assert [s.label for s in vote(stream, window_s=0, min_duration_s=0)] == [
         POT_GRASP,
-        CUP_TILT,
+        POT_TILT,
         POT_GRASP,
-        BOTTLE_MOVE,
+        POT_MOVE,
         POT_GRASP,
     ]
 
@@ -257,7 +259,7 @@ def test_a_blip_is_judged_by_its_duration_not_its_frame_count() -> None:
     for fps in (10, 60):
         assert [s.label for s in vote(timed(runs, fps, flip=0), window_s=0, min_duration_s=0.2)] == [
             POT_GRASP,
-            BOTTLE_MOVE,
+            POT_MOVE,
             POT_GRASP,
         ]
 
@@ -274,11 +276,82 @@ def test_an_execution_is_emitted_once_the_delay_in_seconds_has_passed() -> None:
 
 
 def test_the_object_is_voted_inside_the_actions_run() -> None:
-    # a carried pot misclassified as a bottle for 0.3 s is one move of the pot, not three moves
-    stream = frames((None, 4), (POT_MOVE, 6), (BOTTLE_MOVE, 4), (POT_MOVE, 6), (None, 6))
+    # a pot misclassified as a bottle for 0.3 s of its grasp is one grasp of the pot, not three
+    bottle_grasp = ("bottle", "grasp")
+    stream = frames((None, 4), (POT_GRASP, 10), (bottle_grasp, 3), (POT_GRASP, 5), (None, 6))
     got = vote(stream, window_s=0.4, min_duration_s=0.2)
-    assert [(s.label, s.first_seq, s.last_seq, s.votes) for s in got] == [(POT_MOVE, 4, 19, 12)]
+    assert [(s.label, s.first_seq, s.last_seq, s.votes) for s in got] == [(POT_GRASP, 4, 21, 15)]
     # a grasp's object is what most of its second half names: the hand passed a cup first
     cup_grasp, pot_grasp = ("cup", "grasp"), POT_GRASP
     stream = frames((None, 4), (cup_grasp, 5), (pot_grasp, 7), (None, 6))
     assert [s.label for s in vote(stream, window_s=0.4, min_duration_s=0.2)] == [pot_grasp]
+
+
+HELD_RUNS: list[tuple[Label, float]] = [
+    (None, 0.6),
+    (POT_PUT, 0.5),  # the hand coming down on the pot to grasp it, taken for a put-down
+    (None, 0.4),
+    (POT_GRASP, 1.0),
+    (POT_MOVE, 1.0),
+    (POT_PUT, 0.8),
+    (None, 0.5),
+    (POT_PUT, 0.5),  # put down already: nothing in the hand to put down
+    (None, 0.6),
+]
+
+
+@pytest.mark.parametrize(("fps", "keep"), [(10, 1.0), (30, 1.0), (30, 0.7), (60, 0.8)])
+def test_a_put_down_with_nothing_held_is_noise(fps: float, keep: float) -> None:
+    got = vote(timed(HELD_RUNS, fps, keep=keep, jitter=0.3, flip=0))
+    assert [s.label for s in got] == [POT_GRASP, POT_MOVE, POT_PUT]
+    grasp, put = got[0], got[-1]
+    assert abs(grasp.first_stamp_ns - 1.5e9) <= 2e9 / fps  # it starts with the grasp, not before
+    assert abs(put.last_stamp_ns - 4.3e9) <= 0.15e9 + 2e9 / fps  # the second put-down is not in it
+
+
+def test_a_stream_may_begin_with_the_object_in_hand() -> None:
+    # a move is evidence of a hold (the object travels with the hand): what follows acts on it
+    runs: list[tuple[Label, float]] = [(POT_MOVE, 1.0), (CUP_TILT, 1.0), (POT_PUT, 0.8), (None, 0.6)]
+    for fps in (10, 30):
+        assert [s.label for s in vote(timed(runs, fps, flip=0))] == [POT_MOVE, POT_TILT, POT_PUT]
+
+
+def test_what_the_hand_holds_is_what_it_moves_tilts_and_puts_down() -> None:
+    # the carried pot named bottle (merged with the arm) and cup (tilted over it): still the pot
+    runs: list[tuple[Label, float]] = [
+        (None, 0.5),
+        (POT_GRASP, 1.0),
+        (BOTTLE_MOVE, 1.0),
+        (CUP_TILT, 1.0),
+        (("bottle", "put_down"), 0.8),
+        (None, 0.5),
+        (("bottle", "grasp"), 1.0),  # a new grasp: now the bottle is held
+        (("cup", "move"), 1.0),
+        (None, 0.6),
+    ]
+    for fps in (10, 30):
+        got = vote(timed(runs, fps, flip=0))
+        assert [s.label for s in got] == [
+            POT_GRASP,
+            POT_MOVE,
+            POT_TILT,
+            POT_PUT,
+            ("bottle", "grasp"),
+            BOTTLE_MOVE,
+        ]
+        assert got[1].votes == 0  # none of its frames named the pot
+
+
+def test_the_hold_lasts_through_a_gap_and_ends_at_a_mark() -> None:
+    grasp = timed([(None, 0.5), (POT_GRASP, 1.0)], 30, flip=0)
+    put = [
+        (s + 200, t + 3_000_000_000, lab) for s, t, lab in timed([(POT_PUT, 0.8), (None, 0.6)], 30, flip=0)
+    ]
+    # 1.5 s without frames (a camera stalled mid-carry) keep the pot in the hand
+    assert [s.label for s in vote(grasp + put)] == [POT_GRASP, POT_PUT]
+    voter = ExecutionVoter()
+    for f in grasp:
+        voter.push(*f)
+    assert [s.label for s in voter.flush()] == [POT_GRASP]
+    # after a mark (a new demonstration) nothing is held: the put-down is noise
+    assert [s for f in put for s in voter.push(*f)] + voter.flush() == []

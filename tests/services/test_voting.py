@@ -119,9 +119,9 @@ def test_a_new_stream_releases_held_marks_and_restarts_seq_tracking() -> None:
     out = feed(service, [("demo/control", control(2, "reset", -1, "pour-bottle"))])
     assert summary(out) == [WATER[0], "end", "reset"]
     assert service.ack("demo/control", None).frame_seq == -1
-    out = feed(service, [("observation", observation(i, WATER[2])) for i in range(3)])
+    out = feed(service, [("observation", observation(i, WATER[0])) for i in range(3)])
     assert service.dropped.total() == 0 and service.last_seq == 2
-    assert summary(out + feed(service, [("demo/control", control(3, "end", 2))])) == [WATER[2], "end"]
+    assert summary(out + feed(service, [("demo/control", control(3, "end", 2))])) == [WATER[0], "end"]
 
 
 def test_repeated_and_out_of_order_observations_are_dropped_and_counted() -> None:
@@ -141,7 +141,7 @@ def test_a_gap_in_seq_numbers_does_not_split_an_execution() -> None:
     service = VotingService(window_s=0.2, min_duration_s=0.2)
     seqs = [*range(6), *range(30, 36)]
     stream: list[tuple[str, Any]] = [("demo/control", control(0, "start", -1))]
-    stream += [("observation", observation(s, WATER[1])) for s in seqs]
+    stream += [("observation", observation(s, WATER[0])) for s in seqs]
     out = feed(service, [*stream, ("demo/control", control(1, "end", 35))])
     assert [(m.first_seq, m.last_seq, m.frames) for k, m in out if k == "execution"] == [(0, 35, 12)]
 
@@ -207,7 +207,7 @@ def reply_of(bus: Bus, key: str) -> Any:
 
 @pytest.mark.slow
 def test_the_voting_process_over_the_bus_publishes_each_execution_once_in_order(router, bus_cfg) -> None:  # type: ignore[no-untyped-def]
-    stream = demo_stream(WATER, flip_every=7) + demo_stream(WATER[1:])
+    stream = demo_stream(WATER, flip_every=7) + demo_stream(WATER[:3])
     expected = feed(VotingService(window_s=0.4, min_duration_s=0.3), stream)
     proc = subprocess.Popen(
         procmem_cmd(
@@ -254,7 +254,7 @@ def test_the_voting_process_over_the_bus_publishes_each_execution_once_in_order(
         proc.terminate()
         _, err = proc.communicate(timeout=10)
     assert got == expected
-    assert summary(got) == ["start", *WATER, "end", "start", *WATER[1:], "end"]
+    assert summary(got) == ["start", *WATER, "end", "start", *WATER[:3], "end"]
     assert len(acks) == len(stream) + 1  # one per message; the garbage one is acknowledged as rejected
     assert acks[0].dropped == {"rejected:not_msgpack": 1}
     # counts start afresh with each stream (its first mark): the last one emitted its start, the

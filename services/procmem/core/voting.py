@@ -9,7 +9,9 @@ Recognition flickers frame to frame; the memory needs one clean execution per th
   absorbed by the execution it interrupts. An execution ends when the smoothed label changes
   (other action or object, idle, hand out of view) for at least ``min_duration_s``, so each is
   emitted once. Every duration is in seconds of capture time, so the voter behaves the same at
-  any frame rate and through dropped frames.
+  any frame rate and through dropped frames. What the hand holds is followed over the emitted
+  executions (``HELD_ACTIONS``): a put-down with nothing in the hand is noise, and a move, tilt
+  or put-down with something in it acts on that.
 * ``vote_sequences``: sequence level (docs/memory.md, "Voting"), used to consolidate demonstrations.
 
 Pure: no clocks, no I/O. Missing frames (seq or stamp gaps) do not split anything.
@@ -29,7 +31,18 @@ Label = Pair | None
 DEFAULT_WINDOW_S = 0.5
 DEFAULT_MIN_DURATION_S = 0.2
 """Chosen by measurement (docs/voting.md): ``procmem eval executions`` over window x minimum."""
-END_OBJECT_ACTIONS = frozenset({"grasp"})
+GRASP = "grasp"
+PUT_DOWN = "put_down"
+HELD_ACTIONS = frozenset({"move", "tilt", PUT_DOWN})
+"""Actions on the object in the hand: the one grasped, moved or tilted in this stream and not put
+down since. While something is held they act on it, whatever their frames name (a carried object
+merges with the arm or with what it passes, and is misnamed). A move or tilt with nothing held
+starts a hold (the object travels with the hand: a stream may begin with it in hand); a put-down
+with nothing held is noise, absorbed like a run shorter than the minimum (the hand coming down on
+an object to grasp it looks like one putting it down)."""
+HOLDING = HELD_ACTIONS | {GRASP}
+"""The actions that change what the hand holds."""
+END_OBJECT_ACTIONS = frozenset({GRASP})
 """Actions whose object is judged on the second half of the execution: what the hand holds at
 the end of a grasp, not what it passed on the way."""
 SLACK_NS = 1_000_000
@@ -98,10 +111,10 @@ class _Run:
         self.last = (seq, stamp_ns)
         self.raw.append((stamp_ns, raw))
 
-    def segment(self) -> Segment | None:
+    def segment(self, held: str | None = None) -> Segment | None:
         """The execution: the run's action, on the object most of its frames name (for a grasp,
         most of its second half: the hand closes on what it grasps, and may pass others first);
-        a tie goes to the object named last."""
+        a tie goes to the object named last. An action in ``HELD_ACTIONS`` acts on ``held``."""
         if self.action is None or self.first is None or self.last is None:
             return None
         named = [(t, lab[0]) for t, lab in self.raw if lab is not None and lab[1] == self.action]
@@ -113,6 +126,8 @@ class _Run:
         counts = collections.Counter(obj for _, obj in named)
         best = max(counts.values())
         obj = next(o for _, o in reversed(named) if counts[o] == best)
+        if held is not None and self.action in HELD_ACTIONS:
+            obj = held
         votes = sum(lab == (obj, self.action) for _, lab in self.raw)
         label = (obj, self.action)
         return Segment(label, self.first[0], self.last[0], self.first[1], self.last[1], len(self.raw), votes)
@@ -130,9 +145,11 @@ class ExecutionVoter:
     evidence of a change). Being centred, a frame is decided once the frames of its window are in
     (the next frame, expected one frame interval after the latest, would fall outside it), and
     boundaries do not shift. A smoothed run lasting
-    less than ``min_duration_s`` is absorbed by the execution in progress. ``flush`` ends the
-    stream (a demonstration mark): the open execution is emitted and the windows start afresh, so
-    no vote spans a mark. Stamps must increase (the service drops and counts those that do not).
+    less than ``min_duration_s`` is absorbed by the execution in progress, and so is a put-down
+    while the hand holds nothing (``HELD_ACTIONS``). ``flush`` ends the stream (a
+    demonstration mark): the open execution is emitted and the windows, and what the hand holds,
+    start afresh, so no vote spans a mark. Stamps must increase (the service drops and counts
+    those that do not).
     """
 
     def __init__(
@@ -160,6 +177,8 @@ class ExecutionVoter:
         self._open = _Run(None)
         self._pending: list[Frame] = []
         self._pending_action: str | None = None
+        self._held: str | None = None
+        """What the hand holds as the open execution starts (``HELD_ACTIONS``), None for nothing."""
 
     def push(self, seq: int, stamp_ns: int, label: Label) -> list[Segment]:
         """One received frame (stamps increasing; gaps allowed). Returns the executions it ended."""
@@ -180,7 +199,7 @@ class ExecutionVoter:
         while self._next < len(self._recent):
             out += self._smooth_next()
         self._absorb_pending()
-        done = self._open.segment()
+        done = self._open.segment(self._held)
         if done is not None:
             out.append(done)
         self._reset()
@@ -213,7 +232,12 @@ class ExecutionVoter:
         self._pending.append((seq, stamp, raw))
         if self._pending[-1][1] - self._pending[0][1] < self._min_ns:
             return []
-        done = self._open.segment()
+        done = self._open.segment(self._held)
+        held = _held_after(done, self._held)
+        if held is None and self._pending_action == PUT_DOWN:
+            self._absorb_pending()  # nothing in the hand to put down
+            return []
+        self._held = held
         self._open = _Run(self._pending_action)
         for f in self._pending:
             self._open.add(*f)
@@ -224,6 +248,14 @@ class ExecutionVoter:
         for f in self._pending:
             self._open.add(*f)
         self._pending = []
+
+
+def _held_after(done: Segment | None, held: str | None) -> str | None:
+    """What the hand holds after the execution ``done``: the object it grasped, moved or tilted;
+    nothing after a put-down."""
+    if done is None or done.label[1] not in HOLDING:
+        return held
+    return None if done.label[1] == PUT_DOWN else done.label[0]
 
 
 def _action(label: Label) -> str | None:
