@@ -56,8 +56,50 @@ def test_the_bench_interleaves_passes_and_prints_the_breakdown_and_the_model() -
     }
 
 
+def test_the_bench_runs_two_cameras_through_one_router_and_reports_each() -> None:
+    r = subprocess.run(
+        procmem_cmd(
+            *("bench", "pipeline", "--live-s", "5", "--sizes", "320x240", "--executions", "1"),
+            *(
+                "--passes",
+                "2",
+                "--replicas",
+                "1",
+                "--cameras",
+                "2",
+                "--compose",
+                str(ROOT / "compose.yaml"),
+                "--json",
+            ),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert r.returncode == 0, r.stderr
+    results = json.loads(r.stdout)
+    fig = results["sizes"]["320x240"]
+    cams = fig["cameras"]
+    assert cams["count"] == 2 and set(cams["camera_fps"]) == {"cam1", "cam2"}
+    assert all(len(v) == 2 and min(v) > 0 for v in (cams["aggregate_fps"], *cams["camera_fps"].values()))
+    assert cams["ratio"] == pytest.approx(
+        [a / b for a, b in zip(cams["aggregate_fps"], fig["in_process_fps"], strict=True)]
+    )
+    assert set(cams["cpu_ms_per_frame"]) == PROCESSES  # the cameras' processes summed per stage
+    every = {s: 2 for s in PROCESSES - {"replay", "router"}}
+    here = predict(fig["cpu_ms_per_frame"], os.cpu_count() or 1, 1, every)
+    assert cams["predicted_fps"] == pytest.approx(here.fps)
+    live = results["live"]
+    assert set(live["cameras"]) == {"cam1", "cam2"}
+    for camera in live["cameras"].values():
+        assert camera["observations"] > 0 and "stopped after" in camera["capture"]
+        assert camera["observation_ms"]["p99"] >= camera["observation_ms"]["p50"] > 0
+    assert live["observations"] == sum(c["observations"] for c in live["cameras"].values())
+    assert {"cam1/segmentation", "cam2/segmentation", "cam1/capture", "cam2/capture"} <= set(live["rss_mb"])
+
+
 def test_bad_sizes_and_passes_are_one_line() -> None:
-    for flags in (("--sizes", "320by240"), ("--passes", "0"), ("--replicas", "0,2")):
+    for flags in (("--sizes", "320by240"), ("--passes", "0"), ("--replicas", "0,2"), ("--cameras", "0")):
         r = subprocess.run(
             procmem_cmd("bench", "pipeline", *flags), capture_output=True, text=True, timeout=60
         )

@@ -54,6 +54,12 @@ SKIN_ENV = "PROCMEM_SKIN"
 SKIN_NAMES = ("rule", "histogram")
 """The skin detectors named rather than given as a file (``--skin``, ``$PROCMEM_SKIN``)."""
 REPLICA_ENV = "PROCMEM_REPLICA"
+SOURCE_ENV = "PROCMEM_SOURCE"
+"""compose.yaml's capture source (``procmem up --camera NS=SOURCE`` sets it per camera)."""
+DB_ENV = "PROCMEM_DB"
+"""compose.yaml's memory database of a local run (one per camera with ``procmem up --cameras``)."""
+MEMORY_DB = "procmem-memory.sqlite3"
+"""The memory database when neither ``--db`` nor ``$PROCMEM_DB`` names one."""
 MODES = ("client", "peer", "router")
 QOS_MODES: tuple[QosMode, ...] = ("live", "deterministic")
 _NAMESPACE = re.compile(r"^[A-Za-z0-9_\-]+$")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import io
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -12,6 +12,7 @@ from typing import Any
 import pytest
 
 from procmem.bus import BusConfig
+from procmem.launcher import Camera
 from tests.conftest import ROOT, free_port
 
 
@@ -27,9 +28,11 @@ class Pipeline:
 
 
 @contextlib.contextmanager
-def launched(folder: Path, scale: dict[str, int] | None = None) -> Iterator[Pipeline]:
+def launched(
+    folder: Path, scale: dict[str, int] | None = None, cameras: Sequence[Camera] = ()
+) -> Iterator[Pipeline]:
     """Start a fresh pipeline (empty memory in ``folder``; ``scale``: replicas, as ``procmem up
-    --scale``) on a free port; stop it on exit."""
+    --scale``; ``cameras``: one per camera, as ``procmem up --camera``) on a free port; stop it on exit."""
     from procmem.launcher import Launcher
     from procmem.workflows.demo import pipeline_env
 
@@ -38,7 +41,9 @@ def launched(folder: Path, scale: dict[str, int] | None = None) -> Iterator[Pipe
     db = folder / "memory.sqlite3"
     env = pipeline_env(port, db)
     log = io.StringIO()
-    with Launcher(ROOT / "compose.yaml", env=env, output=log, timeout_s=120, scale=scale) as up:
+    with Launcher(
+        ROOT / "compose.yaml", env=env, output=log, timeout_s=120, scale=scale, cameras=cameras
+    ) as up:
         yield Pipeline(BusConfig(connect=(f"tcp/127.0.0.1:{port}",)), port, log, up)
 
 

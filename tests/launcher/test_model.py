@@ -177,7 +177,7 @@ services:
 def test_scale_runs_replicas_each_with_its_share_and_token(tmp_path: Path) -> None:
     project = scaled(load_project(write(tmp_path, SCALABLE), {}), parse_scale(["segmentation=2"]))
     assert project.order == ("router", "recognition", "segmentation-1", "segmentation-2", "capture")
-    assert project.replicas == {"segmentation": ("segmentation-1", "segmentation-2")}
+    assert project.groups == {"segmentation": ("segmentation-1", "segmentation-2")}
     for k in (1, 2):
         spec = project.services[f"segmentation-{k}"]
         assert spec.argv == ("procmem", "run", "segmentation")
@@ -209,7 +209,7 @@ def test_deploy_replicas_in_the_file_and_scale_over_it(tmp_path: Path) -> None:
         "segmentation-3",
     ]
     one = scaled(project, {"segmentation": 1})
-    assert "segmentation" in one.services and one.replicas == {}
+    assert "segmentation" in one.services and one.groups == {}
     assert one.services["segmentation"].environment["PROCMEM_SEGMENTATION_REPLICAS"] == "1"
 
 

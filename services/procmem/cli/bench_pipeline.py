@@ -12,6 +12,11 @@ Measured in one run, on a free loopback port, with the services of compose.yaml:
 * with N segmentation replicas (``--replicas 1,2``, the default: one pipeline per count, their
   passes interleaved with the in-process ones): frames/s and the ratio for each N, against the
   scaling model's prediction for N from the first pipeline's CPU costs;
+* with K cameras (``--cameras K``): one more deployment of K pipelines, one per camera in its own
+  namespace, through one router (``procmem up --cameras K``), the file replayed into every camera
+  at once in the same interleaved rounds: aggregate frames/s, its ratio to one process, the
+  scaling model's prediction (every service K times, one router) and each camera's frames/s;
+  the live run then plays K cameras (a capture each) and reports each camera's latencies and losses;
 * live mode: a capture process plays a 30 fps recording as a camera (``--qos live``); latency from
   each frame's capture stamp to its Observation, and to an Execution from the stamp of its last
   frame (that includes the voter's end-of-execution delay), p50/p99; frames lost on the way;
@@ -28,6 +33,7 @@ Examples::
     procmem bench pipeline --json
     procmem bench pipeline --live-s 0 --secure      # what TLS costs, against plain TCP in the same run
     procmem bench pipeline --live-s 0 --sizes 320x240 --replicas 1,2,3 --passes 5
+    procmem bench pipeline --cameras 2 --live-s 60 # two cameras: aggregate frames/s, live latency each
 """
 
 from __future__ import annotations
@@ -78,6 +84,14 @@ def register(sub: Any) -> None:
         "--replicas",
         default=REPLICAS,
         help=f"segmentation replica counts to measure, one pipeline each, comma-separated (default {REPLICAS})",
+    )
+    p.add_argument(
+        "--cameras",
+        type=int,
+        default=1,
+        metavar="K",
+        help="also K cameras through one router (procmem up --cameras K): aggregate frames/s, and the "
+        "live run with K captures (default 1)",
     )
     p.add_argument(
         "--compression",
@@ -194,12 +208,18 @@ class InProcess:
 
 @contextlib.contextmanager
 def _launched(
-    compose: Path, folder: Path, qos: str, mode: str, secure: Path | None = None, replicas: int = 1
+    compose: Path,
+    folder: Path,
+    qos: str,
+    mode: str,
+    secure: Path | None = None,
+    replicas: int = 1,
+    cameras: int = 1,
 ) -> Iterator[tuple[Any, int]]:
     """Router, memory, voting, recognition and segmentation (``replicas`` of it) from ``compose``
-    on a free port."""
+    on a free port; with ``cameras`` > 1, those services once per camera (``procmem up --cameras``)."""
 
-    from procmem.launcher import Launcher
+    from procmem.launcher import Launcher, parse_cameras
     from procmem.settings import free_port, launch_environment
     from procmem.workflows.demo import pipeline_env
 
@@ -215,14 +235,29 @@ def _launched(
             output=log,
             timeout_s=120,
             scale={SCALED: replicas},
+            cameras=parse_cameras(cameras, []) if cameras > 1 else (),
         ) as launcher,
     ):
         yield launcher, port
 
 
+def namespaces(cameras: int) -> list[str]:
+    """The key namespaces of ``cameras`` cameras' pipelines (one camera: the default namespace)."""
+    from procmem.launcher import parse_cameras
+    from procmem.wire import keys
+
+    return [c.namespace for c in parse_cameras(cameras, [])] if cameras > 1 else [keys.DEFAULT_NAMESPACE]
+
+
 @contextlib.contextmanager
 def _pipeline(
-    compose: Path, folder: Path, window: int, mode: str, secure: Path | None = None, replicas: int = 1
+    compose: Path,
+    folder: Path,
+    window: int,
+    mode: str,
+    secure: Path | None = None,
+    replicas: int = 1,
+    cameras: int = 1,
 ) -> Iterator[Callable[[Path], dict[str, Any]]]:
     """A pipeline, and a function measuring one lockstep pass of a recording through it.
 
@@ -231,41 +266,72 @@ def _pipeline(
     per frame (``replay`` is this process: reading the file, publishing, waiting for acks), summed
     per stage over a scaled stage's replicas.
     ``secure``: on a bus secured with that ``procmem certs`` folder (this process replays as the
-    camera's identity).
+    camera's identity). ``cameras`` > 1: one pipeline per camera through one router, the file
+    replayed into every camera's namespace at once (a thread each); frames/s is then the
+    aggregate (every camera's frames over the wall time of the slowest), CPU per frame per
+    frame of any camera, and ``camera_fps`` each camera's own.
     """
     import os
+    from concurrent.futures import ThreadPoolExecutor
 
     from procmem.bus import Bus, BusConfig
     from procmem.recording.replay import ReplayOptions, replay
     from procmem.wire import keys
 
     protocol, folder_name = ("tls", str(secure)) if secure else ("tcp", None)
-    with (
-        _launched(compose, folder, "deterministic", mode, secure, replicas) as (launcher, port),
-        Bus(BusConfig(connect=(f"{protocol}/127.0.0.1:{port}",), secure=folder_name), "replay") as bus,
-    ):
+    with contextlib.ExitStack() as stack:
+        launcher, port = stack.enter_context(
+            _launched(compose, folder, "deterministic", mode, secure, replicas, cameras)
+        )
+        endpoint = (f"{protocol}/127.0.0.1:{port}",)
+        buses = {
+            ns: stack.enter_context(
+                Bus(BusConfig(connect=endpoint, namespace=ns, secure=folder_name), "replay")
+            )
+            for ns in namespaces(cameras)
+        }
         pids = {name: st.pid for name, st in launcher.status().items() if st.pid}
         pids["replay"] = os.getpid()
         opts = ReplayOptions(
             rate=0.0, lockstep=True, window=window, keys=("frame", "demo/control"), ack_from=TERMINAL
         )
+        pool = stack.enter_context(ThreadPoolExecutor(len(buses)))
 
         def measure(path: Path) -> dict[str, Any]:
             before = {name: cpu_s(pid) for name, pid in pids.items()}
-            stats = replay(bus, [path], opts)
+            began = time.perf_counter()
+            runs = [pool.submit(replay, bus, [path], opts) for bus in buses.values()]
+            stats = dict(zip(buses, (run.result() for run in runs), strict=True))
+            wall = time.perf_counter() - began if cameras > 1 else stats[next(iter(stats))].seconds
+            frames = sum(st.frames for st in stats.values())
             cpu: dict[str, float] = {}
             for name, pid in pids.items():
-                stage = keys.service_of(name)
-                cpu[stage] = cpu.get(stage, 0.0) + 1e3 * (cpu_s(pid) - before[name]) / stats.frames
-            return {"fps": stats.frames / stats.seconds, "cpu_ms_per_frame": cpu}
+                stage = keys.service_of(name.rpartition("/")[2])
+                cpu[stage] = cpu.get(stage, 0.0) + 1e3 * (cpu_s(pid) - before[name]) / frames
+            out = {"fps": frames / wall, "cpu_ms_per_frame": cpu}
+            if cameras > 1:
+                out["camera_fps"] = {ns: st.frames / st.seconds for ns, st in stats.items()}
+            return out
 
         yield measure
 
 
+Round = tuple[dict[int, dict[str, Any]], dict[str, float], dict[str, Any] | None]
+"""One interleaved round: a pass per replica count, the in-process pass, the cameras' pass."""
+
+
 def interleaved(
-    compose: Path, paths: list[Path], folder: Path, window: int, mode: str, passes: int, replicas: list[int]
-) -> dict[str, list[tuple[dict[int, dict[str, Any]], dict[str, float]]]]:
-    """Per recording, ``passes`` rounds of a pipeline pass per replica count, then an in-process pass.
+    compose: Path,
+    paths: list[Path],
+    folder: Path,
+    window: int,
+    mode: str,
+    passes: int,
+    replicas: list[int],
+    cameras: int = 1,
+) -> dict[str, list[Round]]:
+    """Per recording, ``passes`` rounds of a pipeline pass per replica count, an in-process pass,
+    and (``cameras`` > 1) a pass through every camera's pipeline at once.
 
     Alternating them means a burst of other work on the machine hits every side of a round alike;
     one warm-up round first (caches, publishers, models).
@@ -275,13 +341,20 @@ def interleaved(
         pipelines = {
             n: stack.enter_context(_pipeline(compose, folder, window, mode, replicas=n)) for n in replicas
         }
+        several = (
+            stack.enter_context(_pipeline(compose, folder, window, mode, cameras=cameras))
+            if cameras > 1
+            else None
+        )
+
+        def one_round(path: Path, baseline: InProcess) -> Round:
+            by_replicas = {n: measure(path) for n, measure in pipelines.items()}
+            return by_replicas, baseline.run(), several(path) if several else None
+
         for path in paths:
             baseline = InProcess(path)
-            [measure(path) for measure in pipelines.values()], baseline.run()
-            out[path.stem] = [
-                ({n: measure(path) for n, measure in pipelines.items()}, baseline.run())
-                for _ in range(passes)
-            ]
+            one_round(path, baseline)
+            out[path.stem] = [one_round(path, baseline) for _ in range(passes)]
     return out
 
 
@@ -319,62 +392,91 @@ def certs(folder: Path) -> Path:
     return folder / "certs"
 
 
-def live(compose: Path, path: Path, folder: Path, seconds: float, mode: str) -> dict[str, Any]:
-    """A capture process plays ``path`` as a 30 fps camera in a loop; latencies, losses, RSS."""
+def live(
+    compose: Path, path: Path, folder: Path, seconds: float, mode: str, cameras: int = 1
+) -> dict[str, Any]:
+    """A capture process per camera plays ``path`` as a 30 fps camera in a loop; latencies, losses,
+    RSS. With ``cameras`` > 1 each camera's figures are under ``cameras`` and the top level
+    holds them all together."""
     import subprocess
     import sys
 
     from procmem.bus import Bus, BusConfig, Inbox
+    from procmem.launcher.cameras import camera_name
     from procmem.wire import codec, keys
 
-    obs_ms: list[float] = []
-    exe_ms: list[float] = []
-    seqs: list[int] = []
-    with _launched(compose, folder, "live", mode) as (launcher, port):
+    spaces = namespaces(cameras)
+    obs_ms: dict[str, list[float]] = {ns: [] for ns in spaces}
+    exe_ms: dict[str, list[float]] = {ns: [] for ns in spaces}
+    seqs: dict[str, list[int]] = {ns: [] for ns in spaces}
+    errors: dict[str, str] = {}
+    with _launched(compose, folder, "live", mode, cameras=cameras) as (launcher, port):
         endpoint = f"tcp/127.0.0.1:{port}"
         inbox = Inbox()
-        with Bus(BusConfig(connect=(endpoint,)), "bench") as bus:
-            bus.subscribe([keys.OBSERVATION.key("default"), keys.EXECUTION.key("default")], inbox)
-            capture = subprocess.Popen(
-                [
-                    sys.executable,
-                    "-m",
-                    "procmem",
-                    "run",
-                    "capture",
-                    "--source",
-                    f"mcap:{path}",
-                    "--loop",
-                    "--qos",
-                    "live",
-                    "-e",
-                    endpoint,
-                    "--mode",
-                    mode,
-                ],
-                stderr=subprocess.PIPE,
-                text=True,
-            )
-            with capture:
-                deadline = time.monotonic() + seconds
-                while time.monotonic() < deadline:
-                    item = inbox.get(timeout=0.2)
-                    if item is None:
-                        continue
-                    now = time.time_ns()
-                    msg = codec.decode(item[1], item[2])
-                    if item[0].endswith("/observation"):
-                        obs_ms.append((now - msg.stamp_ns) / 1e6)
-                        seqs.append(msg.seq)
-                    else:
-                        exe_ms.append((now - msg.last_stamp_ns) / 1e6)
-                rss = {name: _rss_mb(st.pid) for name, st in launcher.status().items() if st.pid}
-                rss["capture"] = _rss_mb(capture.pid)
+        with Bus(BusConfig(connect=(endpoint,)), "bench") as bus, contextlib.ExitStack() as stack:
+            bus.subscribe([k.key(ns) for ns in spaces for k in (keys.OBSERVATION, keys.EXECUTION)], inbox)
+            captures = {
+                ns: stack.enter_context(
+                    subprocess.Popen(
+                        [
+                            *(sys.executable, "-m", "procmem", "run", "capture", "--source", f"mcap:{path}"),
+                            *("--loop", "--qos", "live", "-e", endpoint, "--mode", mode, "--namespace", ns),
+                        ],
+                        stderr=subprocess.PIPE,
+                        text=True,
+                    )
+                )
+                for ns in spaces
+            }
+            deadline = time.monotonic() + seconds
+            while time.monotonic() < deadline:
+                item = inbox.get(timeout=0.2)
+                if item is None:
+                    continue
+                now = time.time_ns()
+                msg = codec.decode(item[1], item[2])
+                ns = item[0].split("/")[1]
+                if item[0].endswith("/observation"):
+                    obs_ms[ns].append((now - msg.stamp_ns) / 1e6)
+                    seqs[ns].append(msg.seq)
+                else:
+                    exe_ms[ns].append((now - msg.last_stamp_ns) / 1e6)
+            rss = {name: _rss_mb(st.pid) for name, st in launcher.status().items() if st.pid}
+            for ns, capture in captures.items():
+                rss[camera_name(ns, "capture") if cameras > 1 else "capture"] = _rss_mb(capture.pid)
                 capture.terminate()
-                _, err = capture.communicate(timeout=10)
+                errors[ns] = capture.communicate(timeout=10)[1]
+    per_camera = {
+        ns: _live_figures(seconds, obs_ms[ns], exe_ms[ns], seqs[ns], _capture_line(errors[ns]))
+        for ns in spaces
+    }
+    if cameras == 1:
+        return {**per_camera[spaces[0]], "rss_mb": rss}
+    together = _live_figures(
+        seconds,
+        [v for ns in spaces for v in obs_ms[ns]],
+        [v for ns in spaces for v in exe_ms[ns]],
+        [],
+        "; ".join(f"{ns}: {fig['capture']}" for ns, fig in per_camera.items()),
+    )
+    for name in ("frames_lost_in_pipeline", "seq_restarts"):
+        together[name] = sum(fig[name] for fig in per_camera.values())
+    return {**together, "cameras": per_camera, "rss_mb": rss}
+
+
+def _capture_line(stderr: str) -> str:
+    """What capture said when it stopped (frames, drops), from its last log lines."""
+    line = next((ln for ln in reversed(stderr.splitlines()) if "stopped after" in ln), "")
+    return line.split("capture: ")[-1]
+
+
+def _live_figures(
+    seconds: float, obs_ms: list[float], exe_ms: list[float], seqs: list[int], capture: str
+) -> dict[str, Any]:
+    """One camera's live figures: latency percentiles, and frames lost (gaps in the observations'
+    seqs; a seq going back is the recording starting again)."""
     restarts = [i for i in range(1, len(seqs)) if seqs[i] < seqs[i - 1]]
     lost = sum(b - a - 1 for a, b in zip(seqs, seqs[1:], strict=False) if b > a)
-    stats_line = next((ln for ln in reversed(err.splitlines()) if "stopped after" in ln), "")
     return {
         "seconds": seconds,
         "observations": len(obs_ms),
@@ -383,8 +485,7 @@ def live(compose: Path, path: Path, folder: Path, seconds: float, mode: str) -> 
         "execution_ms": {"p50": percentile(exe_ms, 0.5), "p99": percentile(exe_ms, 0.99)},
         "frames_lost_in_pipeline": lost,
         "seq_restarts": len(restarts),
-        "capture": stats_line.split("capture: ")[-1],
-        "rss_mb": rss,
+        "capture": capture,
     }
 
 
@@ -398,17 +499,18 @@ def _rss_mb(pid: int | None) -> float:
     return float("nan")
 
 
-def summarise(rounds: list[tuple[dict[int, dict[str, Any]], dict[str, float]]]) -> dict[str, Any]:
+def summarise(rounds: list[Round]) -> dict[str, Any]:
     """The interleaved passes of one size: every pass's figures, and the medians the report uses
-    (the breakdown and the overhead from the first replica count; frames/s and ratio for each)."""
+    (the breakdown and the overhead from the first replica count; frames/s and ratio for each;
+    the cameras' aggregate frames/s, its ratio to one process, and each camera's frames/s)."""
     counts = list(rounds[0][0])
-    pairs = [(p[counts[0]], b) for p, b in rounds]
+    pairs = [(p[counts[0]], b) for p, b, _ in rounds]
     pipe = [p for p, _ in pairs]
     base = [b for _, b in pairs]
     names = list(pipe[0]["cpu_ms_per_frame"])
     cpu = {n: [p["cpu_ms_per_frame"][n] for p in pipe] for n in names}
     algorithms = [b["segmentation_ms"] + b["recognition_ms"] for b in base]
-    return {
+    out = {
         "passes": len(pairs),
         "pipeline_fps": [p["fps"] for p in pipe],
         "in_process_fps": [b["fps"] for b in base],
@@ -424,16 +526,30 @@ def summarise(rounds: list[tuple[dict[int, dict[str, Any]], dict[str, float]]]) 
         ],
         "replicas": {
             n: {
-                "pipeline_fps": [p[n]["fps"] for p, _ in rounds],
-                "ratio": [p[n]["fps"] / b["fps"] for p, b in rounds],
+                "pipeline_fps": [p[n]["fps"] for p, _, _ in rounds],
+                "ratio": [p[n]["fps"] / b["fps"] for p, b, _ in rounds],
                 "cpu_ms_per_frame": {
-                    name: statistics.median(p[n]["cpu_ms_per_frame"][name] for p, _ in rounds)
+                    name: statistics.median(p[n]["cpu_ms_per_frame"][name] for p, _, _ in rounds)
                     for name in rounds[0][0][n]["cpu_ms_per_frame"]
                 },
             }
             for n in counts
         },
     }
+    several = [(c, b) for _, b, c in rounds if c is not None]
+    if several:
+        cams = list(several[0][0]["camera_fps"])
+        out["cameras"] = {
+            "count": len(cams),
+            "aggregate_fps": [c["fps"] for c, _ in several],
+            "ratio": [c["fps"] / b["fps"] for c, b in several],
+            "camera_fps": {ns: [c["camera_fps"][ns] for c, _ in several] for ns in cams},
+            "cpu_ms_per_frame": {
+                name: statistics.median(c["cpu_ms_per_frame"][name] for c, _ in several)
+                for name in several[0][0]["cpu_ms_per_frame"]
+            },
+        }
+    return out
 
 
 def scaling(cpu_ms: dict[str, float], measured_fps: float, in_process_ms: float) -> dict[str, Any]:
@@ -472,6 +588,14 @@ def scaling(cpu_ms: dict[str, float], measured_fps: float, in_process_ms: float)
     }
 
 
+def per_camera(cpu_ms: dict[str, float], cameras: int) -> dict[str, int]:
+    """The scaling model's view of K cameras: each pipeline service runs once per camera (K
+    processes sharing the frames); the router is shared, and so is the bench's replayer."""
+    from procmem.wire import keys
+
+    return {stage: cameras for stage in cpu_ms if stage in keys.SERVICES}
+
+
 def parse_replicas(text: str) -> list[int]:
     """``1,2`` -> [1, 2]: the segmentation replica counts to measure, or InputError."""
     counts = [part.strip() for part in text.split(",")]
@@ -489,11 +613,15 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--passes {args.passes}: must be >= 1")
     sizes = [parse_size(text) for text in args.sizes.split(",")]
     replicas = parse_replicas(args.replicas)
+    if args.cameras < 1:
+        raise InputError(f"--cameras {args.cameras}: must be >= 1")
     results: dict[str, Any] = {"window": args.window, "mode": args.mode, "sizes": {}}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         paths = [render(folder, w, h, args.executions, args.compression) for w, h in sizes]
-        pairs = interleaved(args.compose, paths, folder, args.window, args.mode, args.passes, replicas)
+        pairs = interleaved(
+            args.compose, paths, folder, args.window, args.mode, args.passes, replicas, args.cameras
+        )
         secured = tls_cost(args.compose, paths, folder, args.window, args.mode) if args.secure else {}
         for (w, h), path in zip(sizes, paths, strict=True):
             fig = summarise(pairs[path.stem])
@@ -506,11 +634,18 @@ def run(args: argparse.Namespace) -> int:
                 rep["predicted_fps"] = predict(
                     fig["cpu_ms_per_frame"], fig["model"]["cores"], 1, {SCALED: n}
                 ).fps
+            if "cameras" in fig:
+                fig["cameras"]["predicted_fps"] = predict(
+                    fig["cpu_ms_per_frame"],
+                    fig["model"]["cores"],
+                    1,
+                    per_camera(fig["cpu_ms_per_frame"], args.cameras),
+                ).fps
             if secured:
                 fig["secure"] = secured[path.stem]
             results["sizes"][f"{w}x{h}"] = fig
         if args.live_s > 0:
-            results["live"] = live(args.compose, paths[0], folder, args.live_s, args.mode)
+            results["live"] = live(args.compose, paths[0], folder, args.live_s, args.mode, args.cameras)
     if args.json:
         print(json.dumps(results, indent=2))
     else:
@@ -532,6 +667,8 @@ def report(args: argparse.Namespace, results: dict[str, Any]) -> None:
             f"{_spread(fig['ratio'], '.2f'):>17}"
         )
     _report_replicas(sizes)
+    if args.cameras > 1:
+        _report_cameras(sizes)
     if args.secure:
         _report_tls(sizes)
     print(
@@ -579,6 +716,27 @@ def _report_replicas(sizes: dict[str, Any]) -> None:
             )
 
 
+def _report_cameras(sizes: dict[str, Any]) -> None:
+    cams = next(iter(sizes.values()))["cameras"]
+    spaces = list(cams["camera_fps"])
+    print(
+        f"{cams['count']} cameras through one router (one pipeline each, the file replayed into every "
+        "camera at once, passes interleaved): aggregate frames/s, its ratio to one process, the scaling "
+        "model's prediction, and each camera's frames/s"
+    )
+    print(
+        f"{'size':<9} {'aggregate fps':>20} {'ratio':>17} {'predicted':>10} "
+        + " ".join(f"{ns:>20}" for ns in spaces)
+    )
+    for size, fig in sizes.items():
+        cams = fig["cameras"]
+        print(
+            f"{size:<9} {_spread(cams['aggregate_fps'], '.1f'):>20} {_spread(cams['ratio'], '.2f'):>17} "
+            f"{cams['predicted_fps']:>10.0f} "
+            + " ".join(f"{_spread(cams['camera_fps'][ns], '.1f'):>20}" for ns in spaces)
+        )
+
+
 def _report_tls(sizes: dict[str, Any]) -> None:
     print(
         f"a plain and a secured (mTLS + ACL) pipeline side by side, {TLS_PAIRS} alternating pairs of "
@@ -624,15 +782,22 @@ def _cell(prediction: dict[str, Any]) -> str:
 
 
 def _report_live(lv: dict[str, Any]) -> None:
+    cameras = lv.get("cameras", {})
     print(
-        f"live 320x240 at 30 fps for {lv['seconds']:g} s: {lv['observations']} observations, "
-        f"{lv['executions']} executions, {lv['frames_lost_in_pipeline']} frames lost in the pipeline"
+        f"live 320x240 at 30 fps for {lv['seconds']:g} s"
+        + (f", {len(cameras)} cameras (all together, then each)" if cameras else "")
+        + f": {lv['observations']} observations, {lv['executions']} executions, "
+        f"{lv['frames_lost_in_pipeline']} frames lost in the pipeline"
     )
-    print(
-        f"  capture -> observation  p50 {lv['observation_ms']['p50']:.1f} ms  p99 {lv['observation_ms']['p99']:.1f} ms"
-    )
-    print(
-        f"  last frame -> execution p50 {lv['execution_ms']['p50']:.1f} ms  p99 {lv['execution_ms']['p99']:.1f} ms"
-    )
-    print(f"  capture: {lv['capture']}")
+    for name, fig in [("", lv), *cameras.items()]:
+        if name:
+            print(
+                f" {name}: {fig['observations']} observations, {fig['executions']} executions, "
+                f"{fig['frames_lost_in_pipeline']} frames lost in the pipeline"
+            )
+        obs, exe = fig["observation_ms"], fig["execution_ms"]
+        print(f"  capture -> observation  p50 {obs['p50']:.1f} ms  p99 {obs['p99']:.1f} ms")
+        print(f"  last frame -> execution p50 {exe['p50']:.1f} ms  p99 {exe['p99']:.1f} ms")
+        if name or not cameras:
+            print(f"  capture: {fig['capture']}")
     print("  resident memory (MB): " + ", ".join(f"{k} {v:.0f}" for k, v in lv["rss_mb"].items()))

@@ -15,6 +15,8 @@ Examples::
     procmem up --secure certs                    # mutual TLS + ACL with `procmem certs certs` (docs/deploy.md)
     procmem up -c zenoh.json5                    # every process (and the health watcher) with a Zenoh config
     procmem up --scale segmentation=2            # two segmentation replicas sharing the frames
+    procmem up --cameras 2                       # two cameras' pipelines (cam1, cam2) through one router
+    procmem up --camera left=realsense --camera right=mcap:recordings/cue/water-flower-cue1.mcap
 
 With ``--secure DIR`` the router listens on ``tls/`` and every process uses its own certificate
 from DIR (``$PROCMEM_SECURE`` and ``$PROCMEM_PROTOCOL=tls`` reach compose.yaml and the services);
@@ -23,6 +25,11 @@ from DIR (``$PROCMEM_SECURE`` and ``$PROCMEM_PROTOCOL=tls`` reach compose.yaml a
 ``--scale segmentation=N`` (or ``deploy.replicas: N`` in the compose file) runs N segmentation
 processes, ``segmentation-1`` .. ``segmentation-N``: each takes every Nth frame, and recognition
 puts their hypotheses back in frame order, so the outputs are those of one.
+
+``--cameras K`` (namespaces cam1 .. camK, each capture reading ``$PROCMEM_SOURCE``) or
+``--camera NS=SOURCE`` (repeated) runs one pipeline per camera in its own key namespace
+``procmem/<NS>/...`` (processes ``NS/segmentation``, ...; memory database ``<db>-<NS>``), all
+through the one router; naming a service starts it in every camera.
 """
 
 from __future__ import annotations
@@ -59,6 +66,17 @@ def register(sub: Any) -> None:
         metavar="SERVICE=N",
         help="run N replicas of SERVICE (segmentation only; overrides deploy.replicas)",
     )
+    cams = p.add_mutually_exclusive_group()
+    cams.add_argument(
+        "--cameras", type=int, metavar="K", help="K cameras' pipelines (namespaces cam1 .. camK), one router"
+    )
+    cams.add_argument(
+        "--camera",
+        action="append",
+        default=[],
+        metavar="NS=SOURCE",
+        help="a camera's pipeline in namespace NS with capture --source SOURCE (repeat for each camera)",
+    )
     bus = p.add_mutually_exclusive_group()
     bus.add_argument(
         "--secure", metavar="DIR", help="a secured bus with the certificates of `procmem certs DIR`"
@@ -86,9 +104,10 @@ def plan(args: argparse.Namespace) -> int:
     """What ``up`` would run, after interpolation and the x-procmem overrides."""
     import shlex
 
-    from procmem.launcher import load_project, parse_scale, scaled
+    from procmem.launcher import deployment, parse_cameras, parse_scale
 
-    project = scaled(load_project(args.file, environment(args)), parse_scale(args.scale))
+    cameras = parse_cameras(args.cameras, args.camera)
+    project = deployment(args.file, environment(args), parse_scale(args.scale), cameras)
     print(f"# {project.path} (health watched on {', '.join(project.connect)})")
     for name in project.selection(args.services or None):
         spec = project.services[name]
@@ -101,9 +120,9 @@ def run(args: argparse.Namespace) -> int:
     if args.dry_run:
         return plan(args)
     from procmem.bus import stop_on_signals
-    from procmem.launcher import Launcher, parse_scale
+    from procmem.launcher import Launcher, parse_cameras, parse_scale
 
-    scale = parse_scale(args.scale)
+    scale, cameras = parse_scale(args.scale), parse_cameras(args.cameras, args.camera)
     interrupt = stop_on_signals()
     launcher = Launcher(
         args.file,
@@ -112,6 +131,7 @@ def run(args: argparse.Namespace) -> int:
         timeout_s=args.timeout,
         interrupt=interrupt,
         scale=scale,
+        cameras=cameras,
     )
     try:
         launcher.start()

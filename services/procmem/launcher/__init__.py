@@ -6,6 +6,7 @@ ties them together. Only PyYAML is needed to read the file; zenoh is imported wh
 launcher first checks health.
 """
 
+from procmem.launcher.cameras import Camera, deployment, parse_cameras
 from procmem.launcher.launcher import Launcher
 from procmem.launcher.model import (
     LaunchError,
@@ -19,13 +20,16 @@ from procmem.launcher.model import (
 from procmem.launcher.process import ProcessStatus
 
 __all__ = [
+    "Camera",
     "LaunchError",
     "Launcher",
     "ProcessStatus",
     "Project",
     "ServiceSpec",
+    "deployment",
     "interpolate",
     "load_project",
+    "parse_cameras",
     "parse_scale",
     "scaled",
 ]

@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO
 
 from procmem import settings
+from procmem.launcher.cameras import Camera, deployment
 from procmem.launcher.health import AliveWatcher, check, port_open, tokens_on_bus
-from procmem.launcher.model import LaunchError, Project, load_project, scaled
+from procmem.launcher.model import LaunchError, Project
 from procmem.launcher.process import Output, ProcessStatus, ServiceProcess
 from procmem.wire import keys
 
@@ -35,7 +36,8 @@ class Launcher:
     ``env`` replaces this process's environment for interpolation and as the base of every process's
     environment. ``timeout_s`` bounds each wait for a dependency condition and for health.
     ``output`` receives the prefixed lines (default stdout); setting ``interrupt`` (a signal
-    handler's event) abandons start-up and ``wait``.
+    handler's event) abandons start-up and ``wait``. ``scale``: replicas per service (``--scale``);
+    ``cameras``: one pipeline per camera, all through the one router (launcher/cameras.py).
     """
 
     def __init__(
@@ -48,9 +50,10 @@ class Launcher:
         output: IO[str] | None = None,
         interrupt: threading.Event | None = None,
         scale: Mapping[str, int] | None = None,
+        cameras: Sequence[Camera] = (),
     ) -> None:
         self.env = settings.environment() if env is None else dict(env)
-        self.project: Project = scaled(load_project(compose_path, self.env), scale)
+        self.project: Project = deployment(compose_path, self.env, scale, cameras)
         self.names = self.project.selection(services)
         self.timeout_s = timeout_s
         self.output = Output(output, max(len(n) for n in self.names))

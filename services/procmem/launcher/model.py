@@ -226,14 +226,15 @@ class Project:
     services: dict[str, ServiceSpec]
     connect: tuple[str, ...]
     order: tuple[str, ...] = field(default=())
-    replicas: dict[str, tuple[str, ...]] = field(default_factory=dict)
-    """A scaled service's name -> the names of its replica processes."""
+    groups: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """A name that stands for several processes -> them: a scaled service's replicas, a service
+    of every camera (launcher/cameras.py)."""
 
     def selection(self, names: list[str] | None) -> list[str]:
         """``names`` plus everything they depend on, in start order (all services when None)."""
         if not names:
             return list(self.order)
-        names = [r for n in names for r in self.replicas.get(n, (n,))]
+        names = [r for n in names for r in self.groups.get(n, (n,))]
         unknown = sorted(set(names) - set(self.services))
         if unknown:
             raise ComposeError(f"no such service: {', '.join(unknown)} (have {', '.join(self.order)})")
@@ -294,10 +295,10 @@ def scaled(project: Project, scale: Mapping[str, int] | None = None) -> Project:
                 spec, name=instance, environment=env, depends_on=depends, healthcheck=health
             )
     replicas = {name: r for name, r in names.items() if len(r) > 1}
-    return Project(project.path, services, project.connect, _start_order(services), replicas)
+    return Project(project.path, services, project.connect, start_order(services), replicas)
 
 
-def _start_order(services: dict[str, ServiceSpec]) -> tuple[str, ...]:
+def start_order(services: dict[str, ServiceSpec]) -> tuple[str, ...]:
     """Dependencies first; ties keep file order. A cycle or an unknown dependency is an error."""
     order: list[str] = []
     state: dict[str, str] = {}
@@ -420,4 +421,4 @@ def load_project(path: str | Path, env: Mapping[str, str] | None = None) -> Proj
         endpoints = tuple(str(e) for e in connect)
     else:
         endpoints = settings.connect(str(connect).split(",") if connect else None, host)
-    return Project(path, services, endpoints, _start_order(services))
+    return Project(path, services, endpoints, start_order(services))

@@ -28,6 +28,7 @@ import threading
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from procmem import settings
 from procmem.adapters.memory import parse_query, procedure, procedure_list, task_recognition
 from procmem.core.demonstration import (
     DEMO_LIMIT,
@@ -50,7 +51,7 @@ log = logging.getLogger(__name__)
 
 TOP = 5
 """Candidates published per recognition."""
-DEFAULT_DB = "procmem-memory.sqlite3"
+DEFAULT_DB = settings.MEMORY_DB
 
 
 class MemoryService(Service):
