@@ -47,7 +47,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from procmem.errors import InputError
+from procmem.errors import InputError, TransportError
 
 SIZES = "320x240,640x480"
 PASSES = 3
@@ -62,6 +62,8 @@ SCALED = "segmentation"
 MODEL_CORES = (1, 2, 4, 8)
 MODEL_HOSTS = (1, 2)
 MODEL_REPLICAS = (1, 2, 4)
+LIVE_START_S = 120.0
+"""How long the live run waits for every camera's first observation before it measures."""
 
 
 def register(sub: Any) -> None:
@@ -396,7 +398,7 @@ def live(
     compose: Path, path: Path, folder: Path, seconds: float, mode: str, cameras: int = 1
 ) -> dict[str, Any]:
     """A capture process per camera plays ``path`` as a 30 fps camera in a loop; latencies, losses,
-    RSS. With ``cameras`` > 1 each camera's figures are under ``cameras`` and the top level
+    RSS over ``seconds`` from the moment every camera's first observation arrived. With ``cameras`` > 1 each camera's figures are under ``cameras`` and the top level
     holds them all together."""
     import subprocess
     import sys
@@ -428,6 +430,7 @@ def live(
                 )
                 for ns in spaces
             }
+            _first_observations(inbox, spaces, [*captures.values()])
             deadline = time.monotonic() + seconds
             while time.monotonic() < deadline:
                 item = inbox.get(timeout=0.2)
@@ -462,6 +465,20 @@ def live(
     for name in ("frames_lost_in_pipeline", "seq_restarts"):
         together[name] = sum(fig[name] for fig in per_camera.values())
     return {**together, "cameras": per_camera, "rss_mb": rss}
+
+
+def _first_observations(inbox: Any, spaces: list[str], captures: list[Any]) -> None:
+    """Wait (warm-up, not measured) until every camera's pipeline has produced an observation:
+    a loaded machine can take seconds to start a capture, and the run measures the flow."""
+    waiting, deadline = set(spaces), time.monotonic() + LIVE_START_S
+    while waiting:
+        if time.monotonic() > deadline or any(c.poll() is not None for c in captures):
+            raise TransportError(
+                f"live run: no observation from {', '.join(sorted(waiting))} within {LIVE_START_S:g} s"
+            )
+        item = inbox.get(timeout=0.2)
+        if item is not None and item[0].endswith("/observation"):
+            waiting.discard(item[0].split("/")[1])
 
 
 def _capture_line(stderr: str) -> str:
