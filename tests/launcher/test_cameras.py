@@ -22,7 +22,8 @@ ENV = {"PROCMEM_PORT": "7460", "PROCMEM_DB": "/data/m.sqlite3"}
 def test_each_camera_is_a_pipeline_in_its_namespace_through_one_router() -> None:
     cameras = parse_cameras(None, ["left=sim:pour-bottle:1", "right=mcap:x.mcap"])
     project = deployment(COMPOSE, ENV, cameras=cameras)
-    assert project.order == ("router", *(f"{ns}/{s}" for ns in ("left", "right") for s in PIPELINE))
+    # stage by stage, so the captures start together
+    assert project.order == ("router", *(f"{ns}/{s}" for s in PIPELINE for ns in ("left", "right")))
     assert project.services["router"].argv[-1] == "tcp/127.0.0.1:7460"
     for ns, source in (("left", "sim:pour-bottle:1"), ("right", "mcap:x.mcap")):
         capture = project.services[f"{ns}/capture"]
@@ -40,8 +41,8 @@ def test_each_camera_is_a_pipeline_in_its_namespace_through_one_router() -> None
     assert project.selection(["voting"]) == [
         "router",
         "left/memory",
-        "left/voting",
         "right/memory",
+        "left/voting",
         "right/voting",
     ]
     assert project.selection(["right/memory"]) == ["router", "right/memory"]
@@ -96,7 +97,7 @@ def test_dry_run_prints_every_cameras_plan_and_a_bad_camera_is_one_line(tmp_path
     )
     assert done.returncode == 0, done.stderr
     names = [line.split(": ")[0] for line in done.stdout.splitlines()[1:]]
-    assert names == ["router", *(f"cam{k}/{s}" for k in (1, 2) for s in PIPELINE[:4])]
+    assert names == ["router", *(f"cam{k}/{s}" for s in PIPELINE[:4] for k in (1, 2))]
     bad = subprocess.run(
         procmem_cmd("up", "-f", str(COMPOSE), "--dry-run", "--camera", "left"),
         capture_output=True,

@@ -5,8 +5,9 @@ A camera's pipeline is the compose file loaded again with that camera's variable
 ``PROCMEM_NAMESPACE`` (its keys ``procmem/<ns>/...`` and liveliness tokens), ``PROCMEM_SOURCE``
 (its capture) and ``PROCMEM_DB`` (its own memory database: one procedural memory per camera, as
 each camera's keys are its own). Its processes are named ``<ns>/<service>``; the router is
-started once, from the file as loaded without a camera. Naming a service selects it in every
-camera.
+started once, from the file as loaded without a camera. The cameras start stage by stage (every
+camera's memory, then every camera's voting, ...), so their captures start together. Naming a
+service selects it in every camera.
 """
 
 from __future__ import annotations
@@ -90,22 +91,29 @@ def deployment(
     shared = {name for name, spec in base.services.items() if _shared(spec)}
     services: dict[str, ServiceSpec] = {name: base.services[name] for name in base.order if name in shared}
     groups: dict[str, tuple[str, ...]] = {}
+    per_camera: list[list[ServiceSpec]] = []
     for camera in cameras:
         part = scaled(load_project(path, camera.environment(env)), scale)
         rename = {n: n if n in shared else camera_name(camera.namespace, n) for n in part.services}
-        for name, spec in part.services.items():
-            if name not in shared:
-                services[rename[name]] = dataclasses.replace(
-                    spec,
+        per_camera.append(
+            [
+                dataclasses.replace(
+                    part.services[name],
                     name=rename[name],
-                    environment={**spec.environment, settings.NAMESPACE_ENV: camera.namespace},
-                    depends_on={rename[d]: c for d, c in spec.depends_on.items()},
+                    environment={**part.services[name].environment, settings.NAMESPACE_ENV: camera.namespace},
+                    depends_on={rename[d]: c for d, c in part.services[name].depends_on.items()},
                 )
+                for name in part.order
+                if name not in shared
+            ]
+        )
         singles = {n: (n,) for n in part.services if n not in shared}
         for group, members in {**singles, **part.groups}.items():
             groups[group] = (*groups.get(group, ()), *(rename[m] for m in members))
         for group, members in part.groups.items():
             groups[camera_name(camera.namespace, group)] = tuple(rename[m] for m in members)
+    for specs in zip(*per_camera, strict=True):  # stage by stage: the cameras start together
+        services.update((spec.name, spec) for spec in specs)
     return Project(base.path, services, base.connect, start_order(services), groups)
 
 
