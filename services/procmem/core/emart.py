@@ -191,6 +191,8 @@ class ProceduralMemory:
         """Each F3 node's name as an index into ``_name_index``: a buffer grown by doubling."""
         self._pairs: dict[tuple[int, int], list[int]] | None = None
         """F2 nodes by (object, action): with rho_f2 = 1 every node keeps its exact code."""
+        self._decoded: list[Pair] = []
+        """Each F2 node's (object, action), filled by ``_decode``."""
         self._recall_cache: dict[tuple[float, ...], int] = {}
         """F2 recall searches by (vigilance, object, action, excluded nodes...), valid until F2 changes."""
 
@@ -229,7 +231,15 @@ class ProceduralMemory:
         return out
 
     def _decode(self, node: int) -> Pair:
-        """F2 -> F1 readout: argmax of each channel's value half."""
+        """F2 -> F1 readout: argmax of each channel's value half (memoised when vigilance 1 keeps
+        every node its exact code: readouts of candidates' remaining steps run on every cue)."""
+        if min(self.rho_f2) < 1.0:
+            return self._argmax(node)
+        while len(self._decoded) <= node:
+            self._decoded.append(self._argmax(len(self._decoded)))
+        return self._decoded[node]
+
+    def _argmax(self, node: int) -> Pair:
         wo, wa = (w[node] for w in self.f2_.weights_)
         return (
             self.objects_[int(np.argmax(wo[: len(self.objects_)]))],
@@ -349,6 +359,7 @@ class ProceduralMemory:
             self.f3_.delete_inputs(0, weak)
             self.confidence_ = np.delete(self.confidence_, weak)
             self._pairs = None
+            self._decoded = []
             self._changed()
 
     def _changed(self) -> None:
@@ -432,14 +443,15 @@ class ProceduralMemory:
         lengths = self.lengths()
         if mode == "prefix":
             n = len(nodes)
-            stored = w > EPS
+            # only stored steps count: a cue step's procedures are few of many (same sums, in row order)
+            row, col = np.nonzero(w > EPS)
             # position recovery: a weight w is k = round(ln w / ln(1 - tau)) steps before the last
-            with np.errstate(divide="ignore"):
-                back = np.rint(np.log(np.where(stored, w, 1.0)) / np.log(1.0 - self.tau)).astype(np.int64)
-            ahead = n - lengths.astype(np.int64) + back  # steps before the cue's newest; < 0: after it
-            seen = stored & (ahead >= 0)
-            aligned = self._gradient(n)[::-1][np.clip(ahead, 0, n - 1)]  # exactly the cue's values
-            inter = ((1.0 - np.abs(yc - aligned)) * seen).sum(axis=0)
+            back = np.rint(np.log(w[row, col]) / np.log(1.0 - self.tau)).astype(np.int64)
+            ahead = n - lengths[col].astype(np.int64) + back  # steps before the cue's newest; < 0: after it
+            seen = ahead >= 0
+            row, col, ahead = row[seen], col[seen], np.minimum(ahead[seen], n - 1)
+            aligned = self._gradient(n)[::-1][ahead]  # exactly the cue's values
+            inter = np.bincount(col, weights=1.0 - np.abs(yc[row, 0] - aligned), minlength=n3)
             steps = np.minimum(lengths, n + horizon)
             return inter / (alpha + steps), inter / (np.maximum(lengths, n) if whole else n)
         yhat = yc * (1.0 - self.tau) ** np.maximum(lengths - len(nodes), 0)
