@@ -140,6 +140,12 @@ def decode(payload: bytes, encoding: str | None = None, expected: type[Any] | No
         raise SchemaError(name, f"expected {expected.SCHEMA}", "wrong_type")
     if upgrade is not None:
         body = upgrade(body)
+    fast = _compiled(cls)
+    if fast is not None:
+        try:
+            return fast(body)
+        except Exception:  # any doubt: the reference check decides, and words the error
+            pass
     return _checker(cls)(body, name)
 
 
@@ -157,6 +163,116 @@ def peek_seq(payload: bytes, expected: type[Any] | None = None) -> int | None:
         return None
     seq = body.get("seq")
     return seq if isinstance(seq, int) and not isinstance(seq, bool) and seq >= 0 else None
+
+
+class _Doubt(Exception):
+    """A compiled check is unsure of a value: the reference check decides."""
+
+
+_COMPILED: dict[type[Any], Callable[[Any], Any] | None] = {}
+_SCALARS = (bool, int, float, str, bytes)
+
+
+def _compiled(cls: type[Any]) -> Callable[[Any], Any] | None:
+    """The compiled check of ``cls`` (None: the reference check only).
+
+    Generated once per message type from the same field types and metadata as the reference
+    check (``_checker``), with every test inlined: it accepts only what the reference accepts and
+    builds the same message (a float field given an int, a NaN, anything unusual raises, and the
+    reference check then decides and words the error). The reference check builds a path string
+    and calls a function per value; this is what frame-rate decoding costs (docs/bus.md).
+    """
+    if cls not in _COMPILED:
+        try:
+            _COMPILED[cls] = _compile(cls)
+        except NotImplementedError:
+            _COMPILED[cls] = None
+    return _COMPILED[cls]
+
+
+def _compile(cls: type[Any]) -> Callable[[Any], Any]:
+    hints = typing.get_type_hints(cls)
+    env: dict[str, Any] = {"_Doubt": _Doubt, "_cls": cls}
+    lines = ["def check(body):", "    if type(body) is not dict: raise _Doubt"]
+    fields = dataclasses.fields(cls)
+    for i, f in enumerate(fields):
+        lines.append(f"    v{i} = body[{f.name!r}]")
+        lines += _value_lines(f"v{i}", hints[f.name], f.metadata, env, 1)
+    lines.append("    msg = _cls(" + ", ".join(f"{f.name}=v{i}" for i, f in enumerate(fields)) + ")")
+    for _, holds in getattr(cls, "INVARIANTS", ()):
+        lines.append(f"    if not {_const(env, holds)}(msg): raise _Doubt")
+    lines.append("    return msg")
+    exec("\n".join(lines), env)  # noqa: S102 - source built above from the message's own field types
+    return typing.cast(Callable[[Any], Any], env["check"])
+
+
+def _const(env: dict[str, Any], value: Any) -> str:
+    """A name for ``value`` in the generated code's namespace."""
+    name = f"_k{len(env)}"
+    env[name] = value
+    return name
+
+
+def _value_lines(var: str, tp: Any, constraints: Constraints, env: dict[str, Any], depth: int) -> list[str]:
+    """Statements checking ``var`` (of type ``tp``), raising ``_Doubt``; a nested message is
+    rebuilt in place."""
+    pad, origin = "    " * depth, typing.get_origin(tp)
+    doubt = "raise _Doubt"
+    if dataclasses.is_dataclass(tp):
+        inner = _compiled(tp)  # type: ignore[arg-type]
+        if inner is None:
+            raise NotImplementedError(tp)
+        return [f"{pad}{var} = {_const(env, inner)}({var})"]
+    if origin in (types.UnionType, typing.Union):
+        inner_tp = next(a for a in typing.get_args(tp) if a is not type(None))
+        return [f"{pad}if {var} is not None:", *_value_lines(var, inner_tp, constraints, env, depth + 1)]
+    if origin is list:
+        (item_tp,) = typing.get_args(tp)
+        lo, hi = constraints.get("minItems", 0), constraints.get("maxItems")
+        out = [
+            f"{pad}if type({var}) is not list: {doubt}",
+            f"{pad}if len({var}) < {lo!r}"
+            + (f" or len({var}) > {hi!r}" if hi is not None else "")
+            + f": {doubt}",
+        ]
+        if dataclasses.is_dataclass(item_tp):
+            inner = _compiled(item_tp)  # type: ignore[arg-type]
+            if inner is None:
+                raise NotImplementedError(item_tp)
+            return [*out, f"{pad}{var} = [{_const(env, inner)}(x) for x in {var}]"]
+        item = f"x{depth}"
+        body = _value_lines(item, item_tp, constraints.get("items", {}), env, depth + 1)
+        if any(line.lstrip().startswith(f"{item} =") for line in body):
+            raise NotImplementedError(tp)  # an item rebuilt in a loop would be lost
+        return [*out, f"{pad}for {item} in {var}:", *body]
+    if origin is dict:
+        _, value_tp = typing.get_args(tp)
+        key, value = f"k{depth}", f"y{depth}"
+        body = _value_lines(value, value_tp, constraints.get("additionalProperties", {}), env, depth + 1)
+        if any(line.lstrip().startswith(f"{value} =") for line in body):
+            raise NotImplementedError(tp)
+        return [
+            f"{pad}if type({var}) is not dict: {doubt}",
+            f"{pad}for {key}, {value} in {var}.items():",
+            f"{pad}    if type({key}) is not str: {doubt}",
+            *body,
+        ]
+    if origin is Literal:
+        return [f"{pad}if {var} not in {_const(env, typing.get_args(tp))}: {doubt}"]
+    if tp not in _SCALARS:
+        raise NotImplementedError(tp)
+    out = [f"{pad}if type({var}) is not {_const(env, tp)}: {doubt}"]
+    if tp is float:
+        out.append(f"{pad}if {var} - {var} != 0.0: {doubt}")  # inf and nan give nan
+    ops = {"minimum": ">=", "maximum": "<=", "exclusiveMinimum": ">", "exclusiveMaximum": "<"}
+    for name, op in ops.items():
+        if name in constraints:
+            out.append(f"{pad}if not {var} {op} {_const(env, constraints[name])}: {doubt}")
+    if "enum" in constraints:
+        out.append(f"{pad}if {var} not in {_const(env, constraints['enum'])}: {doubt}")
+    if "x-size" in constraints:
+        out.append(f"{pad}if len({var}) != {_const(env, constraints['x-size'])}: {doubt}")
+    return out
 
 
 _CHECKERS: dict[type[Any], Check] = {}
