@@ -454,9 +454,11 @@ class ProceduralMemory:
             inter = np.bincount(col, weights=1.0 - np.abs(yc[row, 0] - aligned), minlength=n3)
             steps = np.minimum(lengths, n + horizon)
             return inter / (alpha + steps), inter / (np.maximum(lengths, n) if whole else n)
-        yhat = yc * (1.0 - self.tau) ** np.maximum(lengths - len(nodes), 0)
-        term = np.minimum(yhat, w) + np.minimum(1.0 - yhat, 1.0 - w)
-        inter = (term * (w > EPS)).sum(axis=0)
+        row, col = np.nonzero(w > EPS)  # only stored steps count, as in prefix
+        yhat = yc[row, 0] * (1.0 - self.tau) ** np.maximum(lengths[col] - len(nodes), 0)
+        stored = w[row, col]
+        term = np.minimum(yhat, stored) + np.minimum(1.0 - yhat, 1.0 - stored)
+        inter = np.bincount(col, weights=term, minlength=n3)
         return inter / (alpha + lengths), inter / (np.maximum(lengths, len(nodes)) if whole else len(nodes))
 
     def _by_execution(self) -> np.ndarray:
