@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import subprocess
+import sys
 
 import pytest
 
@@ -50,3 +53,28 @@ def test_peers_link_directly_and_deliver_in_order(bus_cfg) -> None:  # type: ign
         while len(got) < len(payloads) and (item := inbox.get(timeout=5.0)) is not None:
             got.append(item[1])
     assert got == payloads
+
+
+@pytest.mark.slow
+def test_a_command_leaves_zenoh_logging_to_rust_log(bus_cfg) -> None:  # type: ignore[no-untyped-def]
+    """Zenoh's Rust log writes to stdout, which is a command's output (``--json``, watched messages):
+    opening a session installs no zenoh log writer unless RUST_LOG asks (services install theirs).
+
+    Seen: a zenoh ERROR line ahead of ``bench pipeline --json``'s document. Proof here: a writer
+    installed after the command's session still takes effect (the first one installed wins).
+    """
+    code = (
+        "import sys, zenoh\n"
+        "from procmem.bus import Bus\n"
+        "from procmem.settings import BusConfig\n"
+        f"cfg = BusConfig(connect=({bus_cfg.connect[0]!r},), namespace={bus_cfg.namespace!r})\n"
+        "with Bus(cfg, 'probe'):\n"
+        "    pass\n"
+        "zenoh.init_log_from_env_or('info')\n"
+        "with Bus(cfg, 'probe'):\n"
+        "    pass\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "RUST_LOG"}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "INFO" in r.stdout

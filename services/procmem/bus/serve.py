@@ -21,6 +21,8 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+import zenoh
+
 from procmem import runtime
 from procmem.bus.session import Bus, Inbox, OnQuery
 from procmem.errors import ProcmemError, SchemaError
@@ -33,6 +35,8 @@ log = logging.getLogger(__name__)
 
 STOP_POLL_S = 0.1
 """How often the serve loop looks at the stop event while its inbox is empty."""
+ZENOH_LOG_LEVEL = "error"
+"""Zenoh's own log in a service process (to its stdout, the service's log) unless RUST_LOG says otherwise."""
 
 
 class Rejections:
@@ -254,6 +258,7 @@ def run_service(cls: type[Service], args: argparse.Namespace) -> int:
     error's ``exit_code`` (2: fix the command or what it points at; 1: a runtime failure).
     """
     runtime.one_opencv_thread()
+    zenoh.init_log_from_env_or(ZENOH_LOG_LEVEL)  # a service's stdout is its log
     stop = stop_on_signals()
     try:
         cfg = cls.bus_config(args)

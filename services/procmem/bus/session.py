@@ -98,7 +98,7 @@ def open_session(cfg: BusConfig, program: str = "") -> zenoh.Session:
 
     ``program`` names the identity on a secured bus (see ``zenoh_config``).
     """
-    zenoh.init_log_from_env_or("error")
+    zenoh.try_init_log_from_env()  # a command's stdout is its output: zenoh logs there only on RUST_LOG
     conf = zenoh_config(cfg, program)
     try:
         return zenoh.open(conf)
